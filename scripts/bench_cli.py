@@ -18,7 +18,10 @@ which a busy machine disturbs less than the wall clock):
   once (--cold-repeat more), with the warm ``rehearse demo`` beside it.
 
 The load average before and after is recorded: figures taken with other work running on
-the machine are slower than the same run on a quiet one.
+the machine are slower than the same run on a quiet one. The runs write bytecode as an
+installed package has it (``PYTHONDONTWRITEBYTECODE`` is dropped from their environment;
+the first, warm-up run writes it). ``--rehearse`` takes another install's executable, e.g.
+a virtual environment with the wheel installed (``pip install .``), as a user runs it.
 """
 from __future__ import annotations
 
@@ -83,6 +86,10 @@ def main(argv=None) -> None:
                          check=True, capture_output=True, text=True).stdout.strip()
     work = Path(tempfile.mkdtemp(prefix="bench_cli_"))
     env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
+    # A user's install has its modules' bytecode (pip compiles it when it installs the wheel):
+    # with PYTHONDONTWRITEBYTECODE set, as on some CI and agent shells, every run here would
+    # compile the package's sources again (about 0.2 s a process), which no user pays.
+    bytecode_off = env.pop("PYTHONDONTWRITEBYTECODE", None) is not None
     load_before = os.getloadavg()
     results: dict = {}
     try:
@@ -111,7 +118,8 @@ def main(argv=None) -> None:
         shutil.rmtree(work, ignore_errors=True)
     out = {"machine": {"python": platform.python_version(), "cpus": os.cpu_count(), "pinned_cpu": cpu,
                        "cores_used": 1 if cpu is not None else len(os.sched_getaffinity(0)),
-                       "load_before": load_before, "load_after": os.getloadavg(), "platform": platform.platform()},
+                       "load_before": load_before, "load_after": os.getloadavg(), "platform": platform.platform(),
+                       "unset_PYTHONDONTWRITEBYTECODE": bytecode_off},
            "sequence": seq, "results": results}
     for name, r in results.items():
         print(f"{name:11s}: {r['wall_s_median']:7.2f} s wall, {r['cpu_s_median']:7.2f} s CPU "
