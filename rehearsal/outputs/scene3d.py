@@ -459,6 +459,8 @@ _TF_HEAD = '"parent_frame_id":%s,"child_frame_id":%s,'
 _TF_BODY = '"translation":{"x":%.9g,"y":%.9g,"z":%.9g},"rotation":{"x":%.9g,"y":%.9g,"z":%.9g,"w":%.9g}}'
 #: _TF_BODY with its numbers given as text (each formatted with %.9g beforehand)
 _TF_BODY_TEXT = _TF_BODY.replace("%.9g", "%s")
+#: Where a message template holds its sample's stamp (a character JSON text never holds raw)
+_STAMP_MARK = "\x00"
 
 
 def _quat_conj_mul(p, q):
@@ -490,6 +492,19 @@ def rehearsed_qpos(m: mujoco.MjModel, states: Sequence) -> np.ndarray:
     return qpos
 
 
+def _moving_bodies(m: mujoco.MjModel, bodies, qpos: np.ndarray) -> np.ndarray:
+    """Per body (ids ``bodies``): whether any of its own joints' coordinates changes over
+    the samples' ``qpos`` (n, nq); a body with none moves with its parent, rigidly."""
+    width = {int(mujoco.mjtJoint.mjJNT_FREE): 7, int(mujoco.mjtJoint.mjJNT_BALL): 4}
+    changes = (qpos != qpos[:1]).any(axis=0)
+    moving = np.zeros(len(bodies), bool)
+    for k, b in enumerate(bodies):
+        for j in range(int(m.body_jntadr[b]), int(m.body_jntadr[b]) + int(m.body_jntnum[b])):
+            adr = int(m.jnt_qposadr[j])
+            moving[k] |= bool(changes[adr:adr + width.get(int(m.jnt_type[j]), 1)].any())
+    return moving
+
+
 def body_transforms(m: mujoco.MjModel, states: Sequence, times_ns: Sequence[int], timeline: str):
     """(time ns, JSON bytes) of one FrameTransforms message per sample: every rover body
     in its parent body (the root in ``world``), from ``mj_kinematics`` at the rehearsed
@@ -508,22 +523,32 @@ def body_transforms(m: mujoco.MjModel, states: Sequence, times_ns: Sequence[int]
         xpos[k], xquat[k], xmat[k] = d.xpos, d.xquat, d.xmat.reshape(-1, 3, 3)
     t_rel = np.einsum("knji,knj->kni", xmat[:, parents], xpos[:, bodies] - xpos[:, parents])
     q_rel = _quat_conj_mul(xquat[:, parents], xquat[:, bodies])[..., [1, 2, 3, 0]]  # Foxglove x, y, z, w
-    # One template per message, filled by one % per sample with text: the stamp, then t and q
-    # of every body, each number written as _TF_BODY's %.9g writes it. A body's pose repeats
-    # from sample to sample (joints at rest, the arm stowed): each distinct value (by its
-    # bits: -0.0 is not 0.0) is formatted once, an eighth of them on a long drive.
-    heads = [(_TF_HEAD % pair).replace("%", "%%") for pair in frames]
-    template = '{"transforms":[' + ",".join('{"timestamp":%s,' + head + _TF_BODY_TEXT for head in heads) + "]}"
-    ns_int = [int(ns) for ns in times_ns]
+    # One template per message, filled by one % per sample with text: t and q of every body
+    # that moves, each number written as _TF_BODY's %.9g writes it, then the stamp put in
+    # for a marker. A body whose joints hold still over the whole timeline (a fixed part,
+    # the stowed arm, the wheels unspun: two thirds of them on a drive) has one pose in its
+    # parent, written into the template once from the first sample (the other samples'
+    # differ from it by rounding alone). A moving body's pose still repeats from sample to
+    # sample: each distinct value (by its bits: -0.0 is not 0.0) is formatted once.
+    if n == 0:
+        return []
     values = np.ascontiguousarray(np.concatenate([t_rel, q_rel], axis=-1))  # (n, bodies, 7)
     bits = values.view(np.uint64)
-    distinct, where = np.unique(bits.ravel(), return_inverse=True)
-    texts = np.array(["%.9g" % v for v in distinct.view(np.float64).tolist()], dtype=object)  # noqa: UP031 -- as _TF_BODY
-    cells = np.empty((n, len(bodies), 8), dtype=object)
-    cells[:, :, 0] = np.array(['{"sec":%d,"nsec":%d}' % divmod(ns, 1_000_000_000) for ns in ns_int],  # noqa: UP031
-                              dtype=object).reshape(n, 1)
-    cells[:, :, 1:] = texts[where].reshape(bits.shape)
-    return [(ns, (template % tuple(row)).encode()) for ns, row in zip(ns_int, cells.reshape(n, -1).tolist())]
+    moving = _moving_bodies(m, bodies, qpos)
+    parts = []
+    for head, still, first in zip(frames, ~moving, values[0].tolist()):
+        body = (_TF_BODY % tuple(first)).replace("%", "%%") if still else _TF_BODY_TEXT
+        parts.append('{"timestamp":' + _STAMP_MARK + "," + (_TF_HEAD % head).replace("%", "%%") + body)
+    template = '{"transforms":[' + ",".join(parts) + "]}"
+    ns_int = [int(ns) for ns in times_ns]
+    stamps = ['{"sec":%d,"nsec":%d}' % divmod(ns, 1_000_000_000) for ns in ns_int]  # noqa: UP031
+    rows = [()] * n
+    if moving.any():
+        distinct, where = np.unique(bits[:, moving].ravel(), return_inverse=True)
+        texts = np.array(["%.9g" % v for v in distinct.view(np.float64).tolist()], dtype=object)  # noqa: UP031 -- as _TF_BODY
+        rows = texts[where].reshape(n, -1).tolist()
+    return [(ns, (template % tuple(row)).replace(_STAMP_MARK, stamp).encode())
+            for ns, stamp, row in zip(ns_int, stamps, rows)]
 
 
 def scene_messages(timelines: dict[str, Sequence], terrain=None, *, rover: str = C.DEFAULT_ROVER,

@@ -339,12 +339,41 @@ def _body_transforms_one_format(m, sample, times_ns, timeline):
     return [(int(ns), (template % tuple(row)).encode()) for ns, row in zip(times_ns, values.tolist())]
 
 
-def test_body_transforms_bytes_equal_one_format_per_message():
-    """Formatting each distinct number once gives the very bytes of formatting every message's
-    numbers (the arm moving and at rest, the suspension working, times on a mission epoch)."""
+@pytest.mark.parametrize("arm", ["moving", "stowed"])
+def test_body_transforms_are_one_format_per_message(arm):
+    """Formatting each distinct number once, and a body whose joints hold still once for the
+    timeline, gives the messages of formatting every message's numbers (the arm moving and at
+    rest, the suspension working, times on a mission epoch): the same frames and stamps in the
+    same order; a moving body's numbers the very same text; a still one's the first sample's,
+    within rounding (1e-12) of each sample's own."""
     m = rover_model("opportunity")
     sample = states(60)
-    for k, s in enumerate(sample[30:], 30):  # the arm moves through the second half
-        sample[k] = s.evolve(idd=np.asarray(s.idd, float) + 0.01 * (k - 30))
+    for k, s in enumerate(sample):
+        if arm == "stowed":  # the arm still throughout: its links go into the template
+            sample[k] = s.evolve(idd=np.array([0.3, -0.4, 2.0, -0.5, 1.2]))
+        elif k >= 30:  # the arm moves through the second half
+            sample[k] = s.evolve(idd=np.asarray(s.idd, float) + 0.01 * (k - 30))
     times = [1_077_278_400_000_000_000 + int(s.t * 1e9) for s in sample]
-    assert scene3d.body_transforms(m, sample, times, "quick") == _body_transforms_one_format(m, sample, times, "quick")
+    got = scene3d.body_transforms(m, sample, times, "quick")
+    want = _body_transforms_one_format(m, sample, times, "quick")
+    assert [t for t, _ in got] == [t for t, _ in want]
+    import mujoco
+
+    bodies = scene3d.rover_bodies(m)
+    moving = scene3d._moving_bodies(m, bodies, scene3d.rehearsed_qpos(m, sample))
+    names = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b): bool(v) for b, v in zip(bodies, moving)}
+    assert names["rover"] and names["rocker_left"] and names["bogie_right"]
+    assert not any(v for k, v in names.items() if k.startswith("wheel_")) and not names["idd_base"]  # unspun; fixed
+    assert names["idd_link3"] == (arm == "moving")
+    first = json.loads(got[0][1])["transforms"]
+    for (_, g), (_, w) in zip(got, want):
+        g, w = json.loads(g)["transforms"], json.loads(w)["transforms"]
+        assert [(a["parent_frame_id"], a["child_frame_id"], a["timestamp"]) for a in g] == \
+               [(a["parent_frame_id"], a["child_frame_id"], a["timestamp"]) for a in w]
+        for a, b, f, moves in zip(g, w, first, moving):
+            for part in ("translation", "rotation"):
+                if moves:
+                    assert a[part] == b[part]
+                else:
+                    assert a[part] == f[part]
+                    np.testing.assert_allclose(list(a[part].values()), list(b[part].values()), rtol=0, atol=1e-12)
