@@ -9,6 +9,9 @@ Figures (seconds; medians over --repeat runs, wall clock and the CPU the process
 which a busy machine disturbs less than the wall clock):
 
 - import_cli: ``python -c "import rehearsal.cli"``;
+- libraries: the libraries' imports alone (:data:`FLOOR_RUN`: Python, numpy, MuJoCo,
+  numba, matplotlib's Figure and canvas), a floor under the quick figure that no code of
+  this package can cut;
 - help: ``rehearse --help``;
 - quick: ``rehearse run <bundled example> --out DIR`` (quick-sim, every output: report.json,
   telemetry.mcap, path.png, attitude.png);
@@ -37,6 +40,12 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+
+#: The libraries' own start, which every run pays before any work of its own: Python,
+#: numpy, MuJoCo, numba and matplotlib's Figure and Agg canvas, imported. (Numba's first
+#: kernel from its cache then builds numba's target context on top.)
+FLOOR_RUN = "import numpy, mujoco, numba, matplotlib.figure, matplotlib.backends.backend_agg"
 
 
 def run(cmd, *, env=None, cwd=None, cpu=None) -> tuple[float, float]:
@@ -95,6 +104,7 @@ def main(argv=None) -> None:
     try:
         run([rehearse, "run", seq, "--out", work / "warm", "--quiet"], env=env, cpu=cpu)  # the cache is warm
         results["import_cli"] = measure([py, "-c", "import rehearsal.cli"], args.repeat, env=env, cpu=cpu)
+        results["libraries"] = measure([py, "-c", FLOOR_RUN], args.repeat, env=env, cpu=cpu)
         results["help"] = measure([rehearse, "--help"], args.repeat, env=env, cpu=cpu)
         results["quick"] = measure([rehearse, "run", seq, "--out", work / "quick", "--quiet"], args.repeat,
                                    env=env, cpu=cpu)
