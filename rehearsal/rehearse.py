@@ -193,6 +193,10 @@ def rehearse(sequence, terrain=None, *, mode: str = "quick", rover: str = "oppor
         prepare_folder(out)
         remove_stale(Path(out))  # a run that starts: the previous run's set is no longer the folder's
 
+    if mode in ("quick", "both"):  # first run after an install: the later kernels compile on a second core
+        from rehearsal import precompile
+
+        precompile.start()
     quick = deep = None
     kinematic = None  # quick-sim's no-slip path, pieces, when a slip table is used
     try:

@@ -40,6 +40,7 @@ LAYERS = {
     "rehearsal.deep": 4,
     "rehearsal.slip": 4,
     "rehearsal.outputs": 5,
+    "rehearsal.precompile": 5,
     "rehearsal.rehearse": 6,
     "rehearsal.slip.study": 6,
     "rehearsal.batch": 7,
