@@ -219,8 +219,12 @@ class Helper:
         atexit.register(self.stop)
 
     def running(self) -> bool:
+        """Whether the helper still runs (reaped once it has ended: its wait status in ``status``)."""
         if self.status is None:
-            pid, status = os.waitpid(self.pid, os.WNOHANG)
+            try:
+                pid, status = os.waitpid(self.pid, os.WNOHANG)
+            except ChildProcessError:  # reaped elsewhere
+                pid, status = self.pid, -1
             if pid:
                 self.status = status
         return self.status is None
@@ -245,17 +249,24 @@ class Helper:
         atexit.unregister(self.stop)
 
 
+#: The helper :func:`start` started last in this process.
+_helper: Helper | None = None
+
+
 def start(kernels=KERNELS) -> Helper | None:
     """Start a helper compiling those of ``kernels`` that numba's cache lacks, when one can
-    help (:func:`usable`); None where it cannot or nothing is missing. Anything going wrong
-    here leaves the run as it would be without a helper."""
+    help (:func:`usable`); None where it cannot, nothing is missing or this process's helper
+    still runs (a second rehearsal in one process). Anything going wrong here leaves the
+    run as it would be without a helper."""
+    global _helper
     try:
-        if not usable():
+        if not usable() or (_helper is not None and _helper.running()):
             return None
         todo = missing(kernels)
         if not todo:
             return None
         install_cache_lock()
-        return Helper(todo)
+        _helper = Helper(todo)
+        return _helper
     except Exception:  # noqa: BLE001  (numba's internals moved, no fork: compile in the run)
         return None
