@@ -116,18 +116,24 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-#: What the first run after an install spends compiling the kernels, s: the bundled demo's 57 s
-#: at load 2 on a 2-core machine, about 47 s scaled to a quiet one (scripts/bench_compile.py, the
-#: README's first_demo row); a busy machine takes longer.
+#: What the first run after an install spends compiling the kernels, s, on one core: the bundled
+#: demo's 57 s at load 2 on a 2-core machine, about 47 s scaled to a quiet one
+#: (scripts/bench_compile.py, the README's first_demo row); a busy machine takes longer.
 FIRST_RUN_COMPILE_S = 50
+#: The same where rehearsal.precompile's helper compiles the kernels needed after settle on a
+#: second core: the run itself compiles the settle kernels, 58 % of the compile CPU time
+#: (scripts/bench_compile.py, the same load-2 window: 35.1 of 60.2 s), so about 30 s.
+FIRST_RUN_COMPILE_HELPED_S = 30
 
 
 @contextlib.contextmanager
 def _announce_compiles(quiet: bool = False):
     """Say so on stderr when numba starts compiling the kernels (the first run after an
-    install, or after the cache was cleared: numba caches them under the user cache folder).
-    Numba raises its compile event only on a cache miss, so a warm run prints nothing. The
-    listener goes when the block ends (``main`` may run many times in one process)."""
+    install, or after the cache was cleared: numba caches them under the user cache folder),
+    with the shorter estimate where rehearsal.precompile's helper compiles part of them on a
+    second core. Numba raises its compile event only on a cache miss, so a warm run prints
+    nothing. The listener goes when the block ends (``main`` may run many times in one
+    process)."""
     if quiet:
         yield
         return
@@ -138,8 +144,11 @@ def _announce_compiles(quiet: bool = False):
 
         def on_start(self, ev):
             if not self.said:
+                from rehearsal import precompile
+
                 self.said = True
-                print(f"rehearse: compiling kernels, once after install (about {FIRST_RUN_COMPILE_S} s) ...",
+                about = FIRST_RUN_COMPILE_HELPED_S if precompile.helping() else FIRST_RUN_COMPILE_S
+                print(f"rehearse: compiling kernels, once after install (about {about} s) ...",
                       file=sys.stderr, flush=True)
 
         def on_end(self, ev):

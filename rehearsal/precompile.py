@@ -253,6 +253,11 @@ class Helper:
 _helper: Helper | None = None
 
 
+def helping() -> bool:
+    """Whether a helper :func:`start` started in this process still compiles."""
+    return _helper is not None and _helper.running()
+
+
 def start(kernels=KERNELS) -> Helper | None:
     """Start a helper compiling those of ``kernels`` that numba's cache lacks, when one can
     help (:func:`usable`); None where it cannot, nothing is missing or this process's helper
@@ -260,7 +265,7 @@ def start(kernels=KERNELS) -> Helper | None:
     run as it would be without a helper."""
     global _helper
     try:
-        if not usable() or (_helper is not None and _helper.running()):
+        if not usable() or helping():
             return None
         todo = missing(kernels)
         if not todo:

@@ -19,6 +19,11 @@ kernel should show one specialisation: a second one is a caller passing other dt
 layouts, contiguity or a readonly array, and costs a whole compile. With --repeat N the
 table is the median over N runs; the load average before and after is recorded, since
 other work on the machine slows the compile as much as anything else.
+
+With two or more cores the run forks rehearsal.precompile's helper, which compiles the
+kernels needed after settle into the cache meanwhile: the table is what the run itself
+compiled (the helper's kernels it loads from the cache), the process CPU time includes the
+helper's. ``REHEARSAL_SERIAL_COMPILE=1`` compiles everything in the run, as on one core.
 """
 from __future__ import annotations
 

@@ -231,3 +231,18 @@ def test_the_first_compile_is_announced_once_and_the_notice_goes(capsys):
     with _announce_compiles(quiet=True):
         fresh()(4)
     assert capsys.readouterr().err == ""
+
+
+def test_the_notice_gives_the_shorter_estimate_while_the_compile_helper_runs(capsys, monkeypatch):
+    """With rehearsal.precompile's helper compiling the later kernels on a second core, the
+    run compiles only the settle kernels itself: the notice says the shorter estimate."""
+    from numba import njit
+
+    from rehearsal import cli, precompile
+
+    for helping, about in ((True, cli.FIRST_RUN_COMPILE_HELPED_S), (False, cli.FIRST_RUN_COMPILE_S)):
+        monkeypatch.setattr(precompile, "helping", lambda h=helping: h)
+        with cli._announce_compiles():
+            njit(lambda x: x + 1)(1)  # a new function: a compile
+        assert f"(about {about} s)" in capsys.readouterr().err
+    assert cli.FIRST_RUN_COMPILE_HELPED_S < cli.FIRST_RUN_COMPILE_S
