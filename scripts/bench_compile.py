@@ -10,8 +10,9 @@ Each run is a fresh process (``NUMBA_CACHE_DIR`` a new empty folder, ``NUMBA_OPT
 (argument types) and the compile time: inclusive (with the callees it compiled on the
 way) and self (without them; the self times add up to the compile total), as CPU time
 of the process (other work on the machine stretches the wall clock, less so the CPU
-time), the wall clock beside it. Also the process's wall and CPU time and the time
-spent compiling at top level. ``--root`` profiles another checkout (e.g. main, for a
+time), the wall clock beside it. Also the process's wall and CPU time (the run's own and its
+helper processes' apart: the compile helper, the outputs' writer) and the time spent
+compiling at top level. ``--root`` profiles another checkout (e.g. main, for a
 before/after on the same machine).
 
 Prints a per-kernel table (self time, best first) and the totals; writes the JSON. Each
@@ -144,7 +145,8 @@ def summarise(runs: list[dict]) -> dict:
     return {"kernels": dict(sorted(table.items(), key=lambda kv: -kv[1]["self_s"])),
             "compile_s": statistics.median(compile_s), "compile_wall_s": statistics.median(compile_wall_s),
             "process_wall_s": med("process_wall_s"),
-            "process_cpu_s": med("process_cpu_s"), "import_s": med("import_s"), "rehearse_s": med("rehearse_s"),
+            "process_cpu_s": med("process_cpu_s"), "run_cpu_s": med("cpu_s"), "import_s": med("import_s"),
+            "rehearse_s": med("rehearse_s"),
             "kernels_compiled": len(table), "specialisations": sum(max(e["compiles"]) for e in per_kernel.values()),
             "runs": len(runs), "records": runs[0]["records"], "process_wall_s_all": [r["process_wall_s"] for r in runs],
             "compile_s_all": compile_s, "signatures_at_end": runs[0]["signatures"]}
@@ -176,6 +178,7 @@ def main(argv=None) -> None:
         print(f"{name[-64:]:64s} {k['self_s']:7.2f} {k['top_level_inclusive_s']:7.2f} {k['specialisations']:5d}{flag}")
     print(f"{s['kernels_compiled']} kernels, {s['specialisations']} specialisations compiled: "
           f"{s['compile_s']:.1f} s CPU compiling ({s['compile_wall_s']:.1f} s wall); process {s['process_wall_s']:.1f} s wall, {s['process_cpu_s']:.1f} s CPU "
+          f"(the run's own {s['run_cpu_s']:.1f} s, its helper processes' {s['process_cpu_s'] - s['run_cpu_s']:.1f} s: compile, outputs) "
           f"(import {s['import_s']:.1f} s, rehearse {s['rehearse_s']:.1f} s); median of {s['runs']}, mode {args.mode}, "
           f"NUMBA_OPT {args.opt if args.opt is not None else 'default'}")
     print(f"load average {load_before[0]:.1f} before, {s['machine']['load_after'][0]:.1f} after ({os.cpu_count()} cores)")
