@@ -173,3 +173,17 @@ def test_the_cache_lock_serialises_saves(tmp_path):
     saver.join(10)
     assert blocked and not saver.is_alive()
     assert f._load_index() == {"key": "k-1.py.1.nbc"} and f.load("key") == b"data"
+
+
+def test_a_quick_sim_rehearsal_starts_the_helper_before_it_settles(monkeypatch):
+    """rehearse starts the helper (where it can help) once, before quick-sim's first
+    settle, the first kernel a run compiles."""
+    import rehearsal.kinematics.settle as settle_module
+    from rehearsal import rehearse
+
+    calls = []
+    monkeypatch.setattr(precompile, "start", lambda *a, **k: calls.append("start"))
+    real = settle_module.settle
+    monkeypatch.setattr(settle_module, "settle", lambda *a, **k: (calls.append("settle"), real(*a, **k))[1])
+    rehearse("START x=0 y=0 heading=0\nDRIVE distance=0.5\n", "plane:slope=0,aspect=0,size=10", progress=False)
+    assert calls[0] == "start" and calls.count("start") == 1 and "settle" in calls
