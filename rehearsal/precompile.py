@@ -24,8 +24,8 @@ of both processes on a lock file in the cache folder (``fcntl.flock``; the kerne
 it when a process dies). Without ``fcntl`` or ``fork`` there is no helper.
 
 Used only where it can help and is safe (:func:`usable`): at least two cores this process
-may run on (``os.sched_getaffinity``), not inside a worker of a process pool (a batch's
-workers already fill the cores), numba's cache in use, some of :data:`KERNELS` missing from
+may run on (``os.sched_getaffinity``), not inside a worker of a process pool nor in a batch
+case (:func:`serial`: a batch's workers already fill the cores), numba's cache in use, some of :data:`KERNELS` missing from
 it (:func:`missing`: the index files are read, nothing compiles), and not turned off with
 ``REHEARSAL_SERIAL_COMPILE=1``. The results are the same either way: a kernel loaded from
 the cache is the code the run would have compiled.
@@ -125,6 +125,21 @@ def cores() -> int:
         return len(os.sched_getaffinity(0))
     except (AttributeError, OSError):
         return os.cpu_count() or 1
+
+
+@contextlib.contextmanager
+def serial():
+    """Within this block no helper starts (a batch case: the batch's workers, local or Ray,
+    already fill the cores, and a Ray worker must not fork)."""
+    before = os.environ.get(SERIAL_ENV)
+    os.environ[SERIAL_ENV] = "1"
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop(SERIAL_ENV, None)
+        else:
+            os.environ[SERIAL_ENV] = before
 
 
 def usable() -> bool:

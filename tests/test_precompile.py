@@ -136,8 +136,8 @@ def test_a_helper_killed_midway_leaves_a_cache_every_process_can_use(tmp_path, a
 
 
 def test_no_helper_where_it_is_turned_off_or_cannot_help(monkeypatch):
-    """REHEARSAL_SERIAL_COMPILE=1, a single core or a pool worker: no helper, and start()
-    says so (None) before it looks at the cache."""
+    """REHEARSAL_SERIAL_COMPILE=1, a single core, a pool worker or a batch case: no helper,
+    and start() says so (None) before it looks at the cache."""
     monkeypatch.setenv(precompile.SERIAL_ENV, "1")
     assert not precompile.usable()
     assert precompile.start() is None
@@ -149,6 +149,10 @@ def test_no_helper_where_it_is_turned_off_or_cannot_help(monkeypatch):
 
     monkeypatch.setattr(multiprocessing, "parent_process", lambda: object())
     assert not precompile.usable()
+    monkeypatch.undo()
+    monkeypatch.setattr(precompile, "cores", lambda: 2)
+    with precompile.serial():  # a batch case
+        assert not precompile.usable()
 
 
 def test_the_cache_lock_serialises_saves(tmp_path):

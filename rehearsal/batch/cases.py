@@ -75,11 +75,12 @@ def run_case(case) -> CaseOutput:
     or any other exception gives a "failed" entry saying why; alerts are "alerts"
     (an error alert) or "ok". The status never depends on wall time, so the same case
     gives the same entry but for ``runtime_s``."""
+    from rehearsal import precompile
     from rehearsal.outputs import forked
     from rehearsal.rehearse import rehearse
 
     t0 = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="rehearsal-case-") as tmp, forked.serial():
+    with tempfile.TemporaryDirectory(prefix="rehearsal-case-") as tmp, forked.serial(), precompile.serial():
         try:
             # a Path: a missing file is reported as missing, never parsed as sequence text
             report = rehearse(Path(case.sequence), out=tmp, progress=False, **case.options)
