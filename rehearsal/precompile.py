@@ -25,10 +25,15 @@ it when a process dies). Without ``fcntl`` or ``fork`` there is no helper.
 
 Used only where it can help and is safe (:func:`usable`): at least two cores this process
 may run on (``os.sched_getaffinity``), not inside a worker of a process pool nor in a batch
-case (:func:`serial`: a batch's workers already fill the cores), numba's cache in use, some of :data:`KERNELS` missing from
-it (:func:`missing`: the index files are read, nothing compiles), and not turned off with
-``REHEARSAL_SERIAL_COMPILE=1``. The results are the same either way: a kernel loaded from
-the cache is the code the run would have compiled.
+case (:func:`serial`: a batch's workers already fill the cores), numba's cache in use,
+some of :data:`KERNELS` missing from it (:func:`missing`: the index files are read,
+nothing compiles), and not turned off with ``REHEARSAL_SERIAL_COMPILE=1``.
+:func:`rehearsal.rehearse.rehearse` starts it for quick-sim (``quick`` and ``both``). The
+results are the same either way: a kernel loaded from the cache is the code the run
+would have compiled.
+
+On the bundled example (``scripts/bench_compile.py``, a loaded 2-core machine) the run
+itself compiles 25 s of CPU time instead of 42-54 s, the helper 21 s beside it.
 """
 from __future__ import annotations
 
