@@ -121,8 +121,9 @@ def _parser() -> argparse.ArgumentParser:
 #: (scripts/bench_compile.py, the README's first_demo row); a busy machine takes longer.
 FIRST_RUN_COMPILE_S = 50
 #: The same where rehearsal.precompile's helper compiles the kernels needed after settle on a
-#: second core: the run itself compiles the settle kernels, 58 % of the compile CPU time
-#: (scripts/bench_compile.py, the same load-2 window: 35.1 of 60.2 s), so about 30 s.
+#: second core: the run itself compiles the settle kernels, about 53 % of the compile CPU time
+#: (scripts/bench_compile.py, three runs each interleaved at load 2-3: median 25.4 of 48.3 s),
+#: about 26 s of the quiet machine's 49 s; 30 s leaves room for a busier one.
 FIRST_RUN_COMPILE_HELPED_S = 30
 
 
