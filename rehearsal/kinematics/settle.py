@@ -514,6 +514,11 @@ def _lowest_vertex(elev, res, ox, oy, wf, ellipsoid):
     point there (the surface interpolates its nodes)."""
     nx, ny = elev.shape
     ext = max(wf[11], wf[12])
+    # the ellipsoid's shadow, with a hair to spare: no node outside it meets the wheel
+    R2 = wf[11] * wf[11]
+    W2 = wf[12] * wf[12]
+    ex = math.sqrt(R2 * (wf[3] * wf[3] + wf[6] * wf[6]) + W2 * wf[8] * wf[8]) * (1.0 + 1e-9) + 1e-12
+    ey = math.sqrt(R2 * (wf[4] * wf[4] + wf[7] * wf[7]) + W2 * wf[9] * wf[9]) * (1.0 + 1e-9) + 1e-12
     i0 = min(max(math.floor((wf[0] - ext - ox) / res), 0), nx - 1)
     i1 = max(min(math.ceil((wf[0] + ext - ox) / res), nx - 1), 0)
     j0 = min(max(math.floor((wf[1] - ext - oy) / res), 0), ny - 1)
@@ -524,11 +529,14 @@ def _lowest_vertex(elev, res, ox, oy, wf, ellipsoid):
     yb = 0.0
     for i in range(i0, i1 + 1):
         x = ox + i * res
+        inside = ellipsoid and abs(x - wf[0]) <= ex
         for j in range(j0, j1 + 1):
             hij = elev[i, j]
             hmax = max(hmax, hij)
-            if ellipsoid:
+            if inside:
                 y = oy + j * res
+                if abs(y - wf[1]) > ey:
+                    continue
                 z = _underside(wf, x, y)
                 if not math.isnan(z) and -z - hij < gbest:
                     gbest, xb, yb = -z - hij, x, y
@@ -551,13 +559,14 @@ def _support(cx, cy, cz, e1x, e1y, e1z, e2x, e2y, ax, ay, az, R, W, gx, gy):
 
 
 @njit(**INNER)
-def _exact_min(elev, res, ox, oy, wf):
+def _exact_min(elev, res, ox, oy, wf, gv, xv, yv):
     """The exact least clearance of the ellipsoid wheel over the triangulated ground under
     it, (g, x, y, z) of the contact: the lowest of the wheel's support point along each
     triangle's normal (where it lies over that triangle), its support point within the
     vertical plane of each triangle edge (where it lies over the edge: a crease, the rim
-    of a rock) and the underside over each node (a vertex). Creases the samples straddle
-    cannot hide from it."""
+    of a rock) and the underside over each node (a vertex: ``(gv, xv, yv)``, the node
+    :func:`_lowest_vertex` found, inf if none). Creases the samples straddle cannot hide
+    from it."""
     cx, cy, cz = wf[0], wf[1], wf[2]
     e1x, e1y, e1z, e2x, e2y = wf[3], wf[4], wf[5], wf[6], wf[7]
     ax, ay, az = wf[8], wf[9], wf[10]
@@ -578,15 +587,11 @@ def _exact_min(elev, res, ox, oy, wf):
     # the underside rises at least d^2 / (2 rho) at d from B, rho = R^2 / W the largest
     # radius of curvature of the ellipsoid (it lies within the sphere of radius rho at B)
     inv2rho = 0.5 * W / (R * R)
-    gb = np.inf
+    # the vertices, a bound for skipping edges and faces: the lowest node's clearance
+    gb = gv
     bx, by, bz = cx, cy, cz
-    for i in range(i0, i1 + 1):  # the vertices: a bound for skipping edges and faces
-        px = ox + i * res
-        for j in range(j0, j1 + 1):
-            py = oy + j * res
-            z = _underside(wf, px, py)
-            if not math.isnan(z) and -z - elev[i, j] < gb:
-                gb, bx, by, bz = -z - elev[i, j], px, py, z
+    if gv < np.inf:
+        bx, by, bz = xv, yv, _underside(wf, xv, yv)
     for i in range(i0, i1 + 1):
         px = ox + i * res
         for j in range(j0, j1 + 1):
@@ -701,7 +706,7 @@ def _rim_clearance(elev, res, ox, oy, cx, cy, cz, ax, ay, az, radius, half_width
     ellipsoid = profile > 0.5 and half_width > 0.0
     # the nodes under the wheel: the lowest-clearance one, and the highest, which bounds
     # every sample's clearance from below (a sample that high above it is skipped)
-    gv, _, _, hmax = _lowest_vertex(elev, res, ox, oy, wf, ellipsoid)
+    gv, xv, yv, hmax = _lowest_vertex(elev, res, ox, oy, wf, ellipsoid)
     fbest = gv
     for k in range(nk):
         c = rim[0, k]
@@ -736,8 +741,9 @@ def _rim_clearance(elev, res, ox, oy, cx, cy, cz, ax, ay, az, radius, half_width
                 ks, js, fs = (ks[0], ks[1], k), (js[0], js[1], j), (fs[0], fs[1], f)
     inv_r2 = 1.0 / (radius * radius)
     inv_w2 = 1.0 / (half_width * half_width) if ellipsoid else 0.0
-    # the candidates: (g, phi, station, px, py, pz), lowest first
-    best = np.full((2, 6), np.inf)
+    # the candidates: (g, phi, station, px, py, pz), lowest first (scalars: no array to allocate)
+    g0, f0, s0, x0, y0, z0 = np.inf, np.inf, np.inf, np.inf, np.inf, np.inf
+    g1, f1, s1, x1, y1, z1 = np.inf, np.inf, np.inf, np.inf, np.inf, np.inf
     edge = TREAD_TIP * half_width
     for mm in range(4):
         m = (mm + 3) % 4 if ellipsoid else mm  # an ellipsoid's exact minimum first
@@ -751,11 +757,11 @@ def _rim_clearance(elev, res, ox, oy, cx, cy, cz, ax, ay, az, radius, half_width
             sl, rho = tread[0, j], tread[1, j]
             g = fk[k, j]
             if ellipsoid:
-                if _angle_gap(-RIM_ARC + k * dphi, best[0, 1]) < 2.0 * dphi and abs(sl - best[0, 2]) < 2.0 * ds:
+                if _angle_gap(-RIM_ARC + k * dphi, f0) < 2.0 * dphi and abs(sl - s0) < 2.0 * ds:
                     continue  # the exact minimum's own basin
                 x = cx + sl * ax + rho * (ck * e1x + sk * e2x)
                 y = cy + sl * ay + rho * (ck * e1y + sk * e2y)
-                if g < best[0, 0] + REFINE_MARGIN:  # a second contact about to touch: refined
+                if g < g0 + REFINE_MARGIN:  # a second contact about to touch: refined
                     x, y, g = _refine_xy(elev, res, ox, oy, wf, x, y, g)
             else:
                 # a flat tread: the rim angle, the station across the tread, the rim angle again
@@ -780,7 +786,7 @@ def _rim_clearance(elev, res, ox, oy, cx, cy, cz, ax, ay, az, radius, half_width
         else:
             if not ellipsoid:
                 continue
-            g, x, y, z = _exact_min(elev, res, ox, oy, wf)
+            g, x, y, z = _exact_min(elev, res, ox, oy, wf, gv, xv, yv)
         if ellipsoid and m < 3:
             # on the ground's face (a planar triangle) under the point the exact minimum is
             # the wheel's support point along that face's normal: a plane's contact exactly
@@ -798,19 +804,23 @@ def _rim_clearance(elev, res, ox, oy, cx, cy, cz, ax, ay, az, radius, half_width
         phi = math.atan2(dx * e2x + dy * e2y, dx * e1x + dy * e1y + dz * e1z)
         sl = dx * ax + dy * ay + dz * az
         # keep the two lowest minima apart: two samples in angle or along the tread
-        apart = _angle_gap(phi, best[0, 1]) >= 2.0 * dphi or abs(sl - best[0, 2]) >= 2.0 * ds
-        if g < best[0, 0]:
-            if best[0, 0] < np.inf and apart:
-                for i in range(6):
-                    best[1, i] = best[0, i]
-            best[0, 0], best[0, 1], best[0, 2], best[0, 3], best[0, 4], best[0, 5] = g, phi, sl, x, y, z
-            if best[1, 0] < np.inf and _angle_gap(best[1, 1], phi) < 2.0 * dphi and abs(best[1, 2] - sl) < 2.0 * ds:
-                best[1, 0] = np.inf
-        elif g < best[1, 0] and apart:
-            best[1, 0], best[1, 1], best[1, 2], best[1, 3], best[1, 4], best[1, 5] = g, phi, sl, x, y, z
+        apart = _angle_gap(phi, f0) >= 2.0 * dphi or abs(sl - s0) >= 2.0 * ds
+        if g < g0:
+            if g0 < np.inf and apart:
+                g1, f1, s1, x1, y1, z1 = g0, f0, s0, x0, y0, z0
+            g0, f0, s0, x0, y0, z0 = g, phi, sl, x, y, z
+            if g1 < np.inf and _angle_gap(f1, phi) < 2.0 * dphi and abs(s1 - sl) < 2.0 * ds:
+                g1 = np.inf
+        elif g < g1 and apart:
+            g1, f1, s1, x1, y1, z1 = g, phi, sl, x, y, z
     for c in range(2):
-        b = 1 if (c == 1 and best[1, 0] < np.inf) else 0
-        px, py, pz = best[b, 3], best[b, 4], best[b, 5]
+        b = 1 if (c == 1 and g1 < np.inf) else 0
+        if c == 1 and b == 0:  # no second candidate: the first's point, g = inf
+            for i in range(1, 6):
+                cand[1, i] = cand[0, i]
+            cand[1, 0] = np.inf
+            break
+        px, py, pz = (x1, y1, z1) if b == 1 else (x0, y0, z0)
         h, hx, hy = _height(elev, res, ox, oy, px, py)
         # the contact normal is the wheel's surface normal: at the minimum it is the
         # terrain's where that is smooth, and on a crease (a rock rim, a step's top) or a
