@@ -192,6 +192,9 @@ XY_SPAN = 0.75
 XY_PASSES = 6
 XY_SHRINK = 0.3
 XY_GOLDEN_ITERS = 12
+#: Faces tried for the exact minimum's first cut: the one under the wheel's lowest point,
+#: then the one under the support point found, and so on (a search order, not a result).
+FACE_GUESSES = 3
 #: A sampled minimum further than this above the best refined one is kept as sampled
 #: (an upper bound of its local minimum: a row that is not about to touch), m.
 REFINE_MARGIN = 0.01
@@ -592,6 +595,32 @@ def _exact_min(elev, res, ox, oy, wf, gv, xv, yv):
     bx, by, bz = cx, cy, cz
     if gv < np.inf:
         bx, by, bz = xv, yv, _underside(wf, xv, yv)
+    # a tighter cut for the skipping: the clearance of a face contact near B (the loop
+    # below finds it again in its turn; the cut only skips what cannot be the lowest)
+    cut = gb
+    fx, fy = bot_x, bot_y
+    for _ in range(FACE_GUESSES):
+        u = (fx - ox) / res
+        v = (fy - oy) / res
+        if not (0.0 <= u < nx - 1 and 0.0 <= v < ny - 1):
+            break
+        i = int(u)
+        j = int(v)
+        lower = (u - i) + (v - j) <= 1.0
+        h00, h10, h01, h11 = elev[i, j], elev[i + 1, j], elev[i, j + 1], elev[i + 1, j + 1]
+        if lower:
+            gx, gy, h0 = (h10 - h00) / res, (h01 - h00) / res, h00
+        else:
+            gx, gy, h0 = (h11 - h01) / res, (h11 - h10) / res, h01 + h10 - h11
+        X, Y, Z = _support(cx, cy, cz, e1x, e1y, e1z, e2x, e2y, ax, ay, az, R, W, gx, gy)
+        px = ox + i * res
+        py = oy + j * res
+        s = (X - px) / res
+        t = (Y - py) / res
+        if 0.0 <= s <= 1.0 and 0.0 <= t <= 1.0 and ((s + t <= 1.0) == lower):
+            cut = min(cut, -gx * X - gy * Y - Z + gx * px + gy * py - h0)
+            break
+        fx, fy = X, Y  # the face under that support point next
     for i in range(i0, i1 + 1):
         px = ox + i * res
         for j in range(j0, j1 + 1):
@@ -607,7 +636,8 @@ def _exact_min(elev, res, ox, oy, wf, gv, xv, yv):
                 hi = max(hi, elev[i, j + 1])
                 if i + 1 < nx:
                     hi = max(hi, elev[i + 1, j + 1])
-            if bot_e + (dx * dx + dy * dy) * inv2rho - hi > gb:
+            lift = bot_e + (dx * dx + dy * dy) * inv2rho
+            if lift - hi > cut:
                 continue
             for e in range(3):  # along x, along y, the cell's diagonal (i+1, j)-(i, j+1)
                 i_a = i + 1 if e == 2 else i
@@ -617,6 +647,15 @@ def _exact_min(elev, res, ox, oy, wf, gv, xv, yv):
                     continue
                 qx = ox + i_a * res
                 qz = elev[i_a, j]
+                # the same bound for the edge alone: its own distance from B and its nodes
+                if e == 0:
+                    de = dx * dx + (py - bot_y) * (py - bot_y)
+                elif e == 1:
+                    de = (px - bot_x) * (px - bot_x) + dy * dy
+                else:
+                    de = dx * dx + dy * dy
+                if bot_e + de * inv2rho - max(qz, elev[i_a + di, j + dj]) > cut:
+                    continue
                 ln = res if e < 2 else res * math.sqrt(2.0)
                 ux = di * res / ln
                 uy = dj * res / ln
@@ -651,9 +690,12 @@ def _exact_min(elev, res, ox, oy, wf, gv, xv, yv):
                     g = wx * X + wy * Y - Z + k * (ux * qx + uy * py) - qz
                     if g < gb:
                         gb, bx, by, bz = g, X, Y, Z
+                        cut = min(cut, gb)
             if i + 1 < nx and j + 1 < ny:  # the cell's two triangles
                 h00, h10, h01, h11 = pz, elev[i + 1, j], elev[i, j + 1], elev[i + 1, j + 1]
                 for lower in (True, False):
+                    if lift - max(h10, h01, h00 if lower else h11) > cut:
+                        continue
                     if lower:
                         gx, gy, h0 = (h10 - h00) / res, (h01 - h00) / res, h00
                     else:
@@ -665,6 +707,7 @@ def _exact_min(elev, res, ox, oy, wf, gv, xv, yv):
                         g = -gx * X - gy * Y - Z + gx * px + gy * py - h0
                         if g < gb:
                             gb, bx, by, bz = g, X, Y, Z
+                            cut = min(cut, gb)
     return gb, bx, by, bz
 
 
