@@ -751,6 +751,8 @@ def _rim_clearance(elev, res, ox, oy, cx, cy, cz, ax, ay, az, radius, half_width
     # every sample's clearance from below (a sample that high above it is skipped)
     gv, xv, yv, hmax = _lowest_vertex(elev, res, ox, oy, wf, ellipsoid)
     fbest = gv
+    kmin = nk
+    kmax = -1
     for k in range(nk):
         c = rim[0, k]
         s = rim[1, k]
@@ -764,11 +766,14 @@ def _rim_clearance(elev, res, ox, oy, cx, cy, cz, ax, ay, az, radius, half_width
             f = _surface_f(elev, res, ox, oy, wf, c, s, sl, rho)
             fk[k, j] = f
             fbest = min(fbest, f)
-    # the lowest sampled local minima of the (angle, station) grid within the margin, three at most
+            kmin = min(kmin, k)
+            kmax = k
+    # the lowest sampled local minima of the (angle, station) grid within the margin, three
+    # at most; only sampled angles can hold one (a skipped sample's bound stays above the margin)
     ks = (-1, -1, -1)
     js = (-1, -1, -1)
     fs = (np.inf, np.inf, np.inf)
-    for k in range(nk):
+    for k in range(kmin, kmax + 1):
         for j in range(ns):
             f = fk[k, j]
             if f > fbest + RIM_REFINE_MARGIN or f >= fs[2]:
