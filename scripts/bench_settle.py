@@ -72,28 +72,34 @@ def timed(fn, repeats, cpu=None):
 
 def kernel_chain(terrain, xs, ys, hs):
     """The warm chain of single settles (each from the one before, no extrapolation) in one
-    compiled loop over the kernel settle() calls: the floor of settle()'s per-call cost."""
+    compiled loop over the kernel settle() calls (a path of one pose each): the floor of
+    settle()'s per-call cost."""
     from numba import njit
 
     from rehearsal.kinematics import settle as S
 
-    kern = S._settle_kernel
+    kern = S._settle_path_kernel
 
     @njit
-    def chain(elev, res, ox, oy, xs, ys, hs, steer, geo, rim, tread, out):
+    def chain(elev, res, ox, oy, poses, steer, geo, rim, tread, out):
         q0 = np.zeros(6)
         basis = np.full(6, -1, dtype=np.int64)
-        for k in range(xs.shape[0]):
-            kern(elev, res, ox, oy, xs[k], ys[k], hs[k], steer, geo, rim, tread, q0, basis, k > 0, out[k])
+        for k in range(poses.shape[0]):
+            row = out[k * S._O_SIZE:(k + 1) * S._O_SIZE]
+            row[S._O_POS] = poses[k, 0]
+            row[S._O_POS + 1] = poses[k, 1]
+            row[S._O_HEADING] = poses[k, 2]
+            kern(elev, res, ox, oy, steer, geo, rim, tread, q0, basis, k > 0, row, basis)
             for i in range(6):
-                q0[i] = out[k, i]
+                q0[i] = row[S._O_Q + i]
 
     rv = S._rover(None)
     geo = S._pack_rover(rv, None)
     rim, tread = S._rim_tables(rv, terrain.resolution)
     elev, res, ox, oy = terrain.kernel_args
-    out = np.empty((len(xs), S._O_SIZE))
-    return lambda: chain(elev, res, ox, oy, xs, ys, hs, np.zeros(4), geo, rim, tread, out)
+    poses = np.stack((xs, ys, hs), axis=1)
+    out = np.empty(len(xs) * S._O_SIZE)
+    return lambda: chain(elev, res, ox, oy, poses, np.zeros((1, 4)), geo, rim, tread, out)
 
 
 def iteration_stats(its):

@@ -263,7 +263,8 @@ _O_LIMITS = 90
 _O_OFFMAP = 94
 _O_LIFTED_MASK = 95
 _O_LIMITS_MASK = 96
-_O_SIZE = 97
+_O_HEADING = 97  # in: the heading to settle at (with x, y in _O_POS, _O_POS + 1)
+_O_SIZE = 98
 
 #: Wheel index -> corner (steering) index in constants.CORNER_WHEELS order, -1 for none.
 _STEER_OF_WHEEL = tuple(C.CORNER_WHEELS.index(w) if w in C.CORNER_WHEELS else -1 for w in C.WHEELS)
@@ -1508,67 +1509,70 @@ def _finish(elev, res, ox, oy, x, y, geo, out):
 
 
 @njit(cache=True)
-def _settle_kernel(elev, res, ox, oy, x, y, heading, steer, geo, rim, tread, q0, basis, warm, out):
-    """One settle with the global search and the derived fields: the row of `settle`. A
-    cold settle tries both initial guesses; a warm one whose result lifts a wheel, reaches
-    a stop or fails may sit in a higher local minimum, so it tries both cold starts too.
-    The converged result with the lowest centre of mass wins. (The search is written here,
-    not in a function of its own: every compiled function re-optimises all it calls when
-    it is first compiled, and one level less is seconds less on the first run.)"""
-    _settle_one(elev, res, ox, oy, x, y, heading, steer, geo, rim, tread, q0, basis, 0 if warm else 1, out)
-    if not (warm and out[_O_CONV] > 0.5 and out[_O_EXOTIC] < 0.5):
-        alt = np.empty(_O_SIZE)
-        alt_basis = np.empty(6, dtype=np.int64)
-        spent = out[_O_ITER]
-        for start in range(1 if warm else 2, 3):
-            _settle_one(elev, res, ox, oy, x, y, heading, steer, geo, rim, tread, q0, alt_basis, start, alt)
-            spent += alt[_O_ITER]
-            better = False
-            if alt[_O_CONV] > 0.5:
-                better = out[_O_CONV] < 0.5 or alt[_O_COM + 2] > out[_O_COM + 2] + 1e-7  # z down: lower CoM
-            elif out[_O_CONV] < 0.5:
-                better = alt[_O_RES] < out[_O_RES]
-            if better:  # element loops: a slice copy makes numba compile its shape-error message formatting
-                for i in range(out.shape[0]):
-                    out[i] = alt[i]
-                for i in range(6):
-                    basis[i] = alt_basis[i]
-        out[_O_ITER] = spent
-    _finish(elev, res, ox, oy, x, y, geo, out)
+def _settle_path_kernel(elev, res, ox, oy, steers, geo, rim, tread, q0, basis0, warm0, out, bases):
+    """Settle every pose of a path, each warm-started from the one before (the first from
+    q0 and basis0 if warm0); the start is extrapolated from the two before (secant
+    predictor) while the active set holds. ``out`` holds the poses' rows (layout _O_*,
+    flat: row k at ``k * _O_SIZE``), each coming in with its pose (x, y at _O_POS,
+    _O_POS + 1, the heading at _O_HEADING) and leaving settled; ``bases`` (flat, six a
+    pose) gets the final bases; it may be basis0 itself for a path of one pose.
+    ``settle()`` is such a path: this is the settle tree's one compiled entry point.
 
-
-@njit(cache=True)
-def _settle_path_kernel(elev, res, ox, oy, xs, ys, headings, steers, geo, rim, tread, q0, basis0, warm0,
-                        out, bases):
-    """Settle every pose of a path, each warm-started from the one before; the start is
-    extrapolated from the two before (secant predictor) while the active set holds."""
+    Each pose gets the global search: a cold settle tries both initial guesses; a warm
+    one whose result lifts a wheel, reaches a stop or fails may sit in a higher local
+    minimum, so it tries both cold starts too. The converged result with the lowest
+    centre of mass wins. (The search is written here, not in a function of its own:
+    every compiled function re-optimises all it calls when it is first compiled, and
+    one level less is seconds less on the first run.)"""
     q = q0.copy()
     qprev = q0.copy()
     qs = np.empty(6)
     basis = basis0.copy()
+    alt = np.empty(_O_SIZE)
+    alt_basis = np.empty(6, dtype=np.int64)
     warm = warm0
     have_prev = False
-    for k in range(xs.shape[0]):
-        row = out[k]
+    n = out.shape[0] // _O_SIZE
+    for k in range(n):
+        row = out[k * _O_SIZE:(k + 1) * _O_SIZE]
+        x, y, heading = row[_O_POS], row[_O_POS + 1], row[_O_HEADING]
+        steer = steers[k]
         for i in range(6):
             qs[i] = q[i]
         if warm and have_prev:
-            d0 = math.hypot(xs[k] - xs[k - 1], ys[k] - ys[k - 1])
-            d1 = math.hypot(xs[k - 1] - xs[k - 2], ys[k - 1] - ys[k - 2]) if k >= 2 else 0.0
+            b1 = (k - 1) * _O_SIZE + _O_POS  # the poses before, settled: x, y kept in place
+            b2 = b1 - _O_SIZE
+            d0 = math.hypot(x - out[b1], y - out[b1 + 1])
+            d1 = math.hypot(out[b1] - out[b2], out[b1 + 1] - out[b2 + 1]) if k >= 2 else 0.0
             if d1 > 0.0:
                 ratio = min(d0 / d1, 2.0)
                 for i in range(6):
                     qs[i] = q[i] + ratio * (q[i] - qprev[i])
-        _settle_kernel(elev, res, ox, oy, xs[k], ys[k], headings[k], steers[k], geo, rim, tread, qs, basis,
-                       warm, row)
+        _settle_one(elev, res, ox, oy, x, y, heading, steer, geo, rim, tread, qs, basis, 0 if warm else 1, row)
+        if not (warm and row[_O_CONV] > 0.5 and row[_O_EXOTIC] < 0.5):
+            spent = row[_O_ITER]
+            for start in range(1 if warm else 2, 3):
+                _settle_one(elev, res, ox, oy, x, y, heading, steer, geo, rim, tread, qs, alt_basis, start, alt)
+                spent += alt[_O_ITER]
+                better = False
+                if alt[_O_CONV] > 0.5:
+                    better = row[_O_CONV] < 0.5 or alt[_O_COM + 2] > row[_O_COM + 2] + 1e-7  # z down: lower CoM
+                elif row[_O_CONV] < 0.5:
+                    better = alt[_O_RES] < row[_O_RES]
+                if better:  # element loops: a slice copy makes numba compile its shape-error message formatting
+                    for i in range(row.shape[0]):
+                        row[i] = alt[i]
+                    for i in range(6):
+                        basis[i] = alt_basis[i]
+            row[_O_ITER] = spent
+        _finish(elev, res, ox, oy, x, y, geo, row)
+        row[_O_HEADING] = heading
+        same = row[_O_CONV] > 0.5 and warm and k >= 1
         for i in range(6):
-            bases[k, i] = basis[i]
+            if same and basis[i] != bases[6 * (k - 1) + i]:
+                same = False
+            bases[6 * k + i] = basis[i]
         ok = row[_O_CONV] > 0.5
-        same = ok and warm
-        if same:
-            for i in range(6):
-                if bases[k, i] != bases[k - 1, i] if k >= 1 else True:
-                    same = False
         for i in range(6):
             qprev[i] = q[i]
             q[i] = row[_O_Q + i]
@@ -1674,8 +1678,8 @@ class SettlePath:
 
 _PACKED: dict[tuple, tuple[RoverGeometry, np.ndarray]] = {}
 _TRIG: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
-_NO_STEER = np.zeros(4)  # writable like every kernel argument but the terrain: one specialisation
-_NO_STEER_VIEW = _NO_STEER.view()  # what results show of it: read-only
+_NO_STEER = np.zeros((1, 4))  # writable like every kernel argument but the terrain: one specialisation
+_NO_STEER_VIEW = _NO_STEER[0]  # what results show of it: read-only
 _NO_STEER_VIEW.setflags(write=False)
 #: bit masks of the kernel -> names
 _LIFTED_NAMES = tuple(tuple(w for i, w in enumerate(C.WHEELS) if m >> i & 1) for m in range(64))
@@ -1877,10 +1881,10 @@ def _prepared(terrain: Terrain, rover, idd) -> _Prepared | None:
 
 
 def _kernel_entry(args) -> object:
-    """The compiled specialisation of `_settle_kernel` for these argument types: calling it
-    skips the dispatcher's per-call type matching (arguments of fixed types only)."""
-    sig = tuple(_settle_kernel.typeof_pyval(a) for a in args)
-    cres = _settle_kernel.overloads.get(sig)
+    """The compiled specialisation of `_settle_path_kernel` for these argument types:
+    calling it skips the dispatcher's per-call type matching (arguments of fixed types only)."""
+    sig = tuple(_settle_path_kernel.typeof_pyval(a) for a in args)
+    cres = _settle_path_kernel.overloads.get(sig)
     return None if cres is None else cres.entry_point
 
 
@@ -1911,15 +1915,21 @@ def settle(terrain, x: float, y: float, heading: float, *, rover=None, initial=N
     st = _steer_array(steer)
     q0, basis, warm = _warm(initial)
     out = np.empty(_O_SIZE)
-    args = (elev, res, ox, oy, x, y, heading, st, geo, rim, tread, q0, basis, warm, out)
+    out[_O_POS] = x
+    out[_O_POS + 1] = y
+    out[_O_HEADING] = heading
+    # settle_path's kernel with a path of one pose (the one compiled entry point); the
+    # final basis replaces the start's in `basis`, the kernel's own copy
+    args = (elev, res, ox, oy, _NO_STEER if st is _NO_STEER else st.reshape(1, 4), geo, rim, tread, q0, basis, warm,
+            out, basis)
     if prep is not None and st is _NO_STEER:  # every argument of a type fixed by the cache
         if prep.entry is None:
-            _settle_kernel(*args)
-            prep.entry = _kernel_entry(args) or _settle_kernel
+            _settle_path_kernel(*args)
+            prep.entry = _kernel_entry(args) or _settle_path_kernel
         else:
             prep.entry(*args)
     else:
-        _settle_kernel(*args)
+        _settle_path_kernel(*args)
     out.setflags(write=False)
     basis.setflags(write=False)
     if st is _NO_STEER:
@@ -1951,12 +1961,12 @@ def settle_path(terrain, xs, ys, headings, *, rover=None, steer=None, initial=No
     before (the first from `initial`, if given). `steer` is (4,) or (n, 4); `idd` the IDD
     joint angles for the centre of mass, as for :func:`settle`."""
     xs, ys, hs = np.broadcast_arrays(*(np.atleast_1d(np.asarray(v, dtype=float)) for v in (xs, ys, headings)))
-    xs, ys, hs = (np.array(v, dtype=float) for v in (xs, ys, hs))  # contiguous, writable copies
     if xs.ndim != 1:
         raise ArgumentError("settle_path takes 1-D xs, ys, headings")
     if not (np.isfinite(xs).all() and np.isfinite(ys).all() and np.isfinite(hs).all()):
         raise ArgumentError("settle_path needs finite poses")
     n = xs.shape[0]
+    hs = np.array(hs, dtype=float)  # the result's: a contiguous copy
     terrain = _terrain(terrain)
     rv = _rover(rover)
     geo = _pack_rover(rv, idd)
@@ -1964,9 +1974,12 @@ def settle_path(terrain, xs, ys, headings, *, rover=None, steer=None, initial=No
     st = _steer_array(steer, n)
     q0, basis, warm = _warm(initial)
     out = np.empty((n, _O_SIZE))
+    out[:, _O_POS] = xs
+    out[:, _O_POS + 1] = ys
+    out[:, _O_HEADING] = hs
     bases = np.empty((n, 6), dtype=np.int64)
     elev, res, ox, oy = terrain.kernel_args
-    _settle_path_kernel(elev, res, ox, oy, xs, ys, hs, st, geo, rim, tread, q0, basis, warm, out, bases)
+    _settle_path_kernel(elev, res, ox, oy, st, geo, rim, tread, q0, basis, warm, out.reshape(-1), bases.reshape(-1))
     return SettlePath(
         position=out[:, _O_POS:_O_POS + 3], heading=hs, pitch=out[:, _O_Q + 2], roll=out[:, _O_Q + 1],
         rocker=out[:, _O_ROCKER:_O_ROCKER + 2], bogie=out[:, _O_Q + 4:_O_Q + 6],
