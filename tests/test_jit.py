@@ -84,10 +84,7 @@ print(json.dumps(many))
 """
 
 #: Kernels allowed more than one specialisation, and why.
-SEVERAL = {
-    # along_tread is a literal True or False at its two call sites: small helpers, compiled twice
-    "rehearsal.kinematics.settle._golden", "rehearsal.kinematics.settle._surface_at",
-}
+SEVERAL: set[str] = set()
 
 
 def test_a_quick_rehearsal_compiles_each_kernel_once():

@@ -380,9 +380,9 @@ def _surface_f(elev, res, ox, oy, wf, c, s, sl, rho):
 
 @njit(**INNER)
 def _surface_at(elev, res, ox, oy, wf, ck, sk, sl, rho, x, along_tread):
-    """The clearance along one coordinate: x the station (along_tread, at rim direction
+    """The clearance along one coordinate: x the station (along_tread 1.0, at rim direction
     (ck, sk)) or the rim-angle offset from (ck, sk) (at station sl, radius rho)."""
-    if along_tread:
+    if along_tread > 0.5:
         return _surface_f(elev, res, ox, oy, wf, ck, sk, x, _tread_radius(wf, x))
     c, s = _turn(ck, sk, x)
     return _surface_f(elev, res, ox, oy, wf, c, s, sl, rho)
@@ -390,7 +390,9 @@ def _surface_at(elev, res, ox, oy, wf, ck, sk, sl, rho, x, along_tread):
 
 @njit(**INNER)
 def _golden(elev, res, ox, oy, wf, ck, sk, sl, rho, lo, hi, along_tread):
-    """Golden-section minimum of the clearance along one coordinate over [lo, hi]."""
+    """Golden-section minimum of the clearance along one coordinate over [lo, hi]:
+    along_tread 1.0 the station, 0.0 the rim angle (a float: a literal bool or int would
+    have numba compile this and :func:`_surface_at` once for each value)."""
     gr = 0.6180339887498949
     a = lo
     b = hi
@@ -814,7 +816,7 @@ def _rim_clearance(elev, res, ox, oy, cx, cy, cz, ax, ay, az, radius, half_width
                     x, y, g = _refine_xy(elev, res, ox, oy, wf, x, y, g)
             else:
                 # a flat tread: the rim angle, the station across the tread, the rim angle again
-                t, gt = _golden(elev, res, ox, oy, wf, ck, sk, sl, rho, -dphi, dphi, False)
+                t, gt = _golden(elev, res, ox, oy, wf, ck, sk, sl, rho, -dphi, dphi, 0.0)
                 if gt >= g:
                     t = 0.0
                 else:
@@ -822,11 +824,11 @@ def _rim_clearance(elev, res, ox, oy, cx, cy, cz, ax, ay, az, radius, half_width
                 if ns > 1:
                     c, s = _turn(ck, sk, t)
                     u, gu = _golden(elev, res, ox, oy, wf, c, s, sl, rho, max(sl - ds, -edge), min(sl + ds, edge),
-                                    True)
+                                    1.0)
                     if gu < g:
                         sl, rho, g = u, _tread_radius(wf, u), gu
                         t2, gt = _golden(elev, res, ox, oy, wf, ck, sk, sl, rho, t - 0.5 * dphi, t + 0.5 * dphi,
-                                         False)
+                                         0.0)
                         if gt < g:
                             t, g = t2, gt
                 c, s = _turn(ck, sk, t)
