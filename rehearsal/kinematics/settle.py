@@ -195,6 +195,10 @@ XY_GOLDEN_ITERS = 12
 #: Faces tried for the exact minimum's first cut: the one under the wheel's lowest point,
 #: then the one under the support point found, and so on (a search order, not a result).
 FACE_GUESSES = 3
+#: The rounding allowance of those skips (m): an element whose lower bound comes within
+#: this of the cut is evaluated. The bound of the face under a level wheel's lowest point
+#: equals that face's clearance, and rounding may put it a hair above the cut it set.
+PRUNE_SLACK = 1e-9
 #: A sampled minimum further than this above the best refined one is kept as sampled
 #: (an upper bound of its local minimum: a row that is not about to touch), m.
 REFINE_MARGIN = 0.01
@@ -640,7 +644,7 @@ def _exact_min(elev, res, ox, oy, wf, gv, xv, yv):
                 if i + 1 < nx:
                     hi = max(hi, elev[i + 1, j + 1])
             lift = bot_e + (dx * dx + dy * dy) * inv2rho
-            if lift - hi > cut:
+            if lift - hi > cut + PRUNE_SLACK:
                 continue
             for e in range(3):  # along x, along y, the cell's diagonal (i+1, j)-(i, j+1)
                 i_a = i + 1 if e == 2 else i
@@ -657,7 +661,7 @@ def _exact_min(elev, res, ox, oy, wf, gv, xv, yv):
                     de = (px - bot_x) * (px - bot_x) + dy * dy
                 else:
                     de = dx * dx + dy * dy
-                if bot_e + de * inv2rho - max(qz, elev[i_a + di, j + dj]) > cut:
+                if bot_e + de * inv2rho - max(qz, elev[i_a + di, j + dj]) > cut + PRUNE_SLACK:
                     continue
                 ln = res if e < 2 else res * math.sqrt(2.0)
                 ux = di * res / ln
@@ -697,7 +701,7 @@ def _exact_min(elev, res, ox, oy, wf, gv, xv, yv):
             if i + 1 < nx and j + 1 < ny:  # the cell's two triangles
                 h00, h10, h01, h11 = pz, elev[i + 1, j], elev[i, j + 1], elev[i + 1, j + 1]
                 for lower in (True, False):
-                    if lift - max(h10, h01, h00 if lower else h11) > cut:
+                    if lift - max(h10, h01, h00 if lower else h11) > cut + PRUNE_SLACK:
                         continue
                     if lower:
                         gx, gy, h0 = (h10 - h00) / res, (h01 - h00) / res, h00
