@@ -576,7 +576,11 @@ def _exact_min(elev, res, ox, oy, wf, gv, xv, yv):
     vertical plane of each triangle edge (where it lies over the edge: a crease, the rim
     of a rock) and the underside over each node (a vertex: ``(gv, xv, yv)``, the node
     :func:`_lowest_vertex` found, inf if none). Creases the samples straddle cannot hide
-    from it."""
+    from it. Cells, edges and faces whose ground stays too far below the wheel to beat the
+    best so far are skipped (the wheel lies within the sphere of its largest radius of
+    curvature at its lowest point), the best starting from the node and a face contact
+    near that point; the elements are visited in one fixed order and the first lowest is
+    kept, so the skips never change the result."""
     cx, cy, cz = wf[0], wf[1], wf[2]
     e1x, e1y, e1z, e2x, e2y = wf[3], wf[4], wf[5], wf[6], wf[7]
     ax, ay, az = wf[8], wf[9], wf[10]
