@@ -192,6 +192,13 @@ XY_SPAN = 0.75
 XY_PASSES = 6
 XY_SHRINK = 0.3
 XY_GOLDEN_ITERS = 12
+#: Faces tried for the exact minimum's first cut: the one under the wheel's lowest point,
+#: then the one under the support point found, and so on (a search order, not a result).
+FACE_GUESSES = 3
+#: The rounding allowance of those skips (m): an element whose lower bound comes within
+#: this of the cut is evaluated. The bound of the face under a level wheel's lowest point
+#: equals that face's clearance, and rounding may put it a hair above the cut it set.
+PRUNE_SLACK = 1e-9
 #: A sampled minimum further than this above the best refined one is kept as sampled
 #: (an upper bound of its local minimum: a row that is not about to touch), m.
 REFINE_MARGIN = 0.01
@@ -260,7 +267,8 @@ _O_LIMITS = 90
 _O_OFFMAP = 94
 _O_LIFTED_MASK = 95
 _O_LIMITS_MASK = 96
-_O_SIZE = 97
+_O_HEADING = 97  # in: the heading to settle at (with x, y in _O_POS, _O_POS + 1)
+_O_SIZE = 98
 
 #: Wheel index -> corner (steering) index in constants.CORNER_WHEELS order, -1 for none.
 _STEER_OF_WHEEL = tuple(C.CORNER_WHEELS.index(w) if w in C.CORNER_WHEELS else -1 for w in C.WHEELS)
@@ -376,9 +384,9 @@ def _surface_f(elev, res, ox, oy, wf, c, s, sl, rho):
 
 @njit(**INNER)
 def _surface_at(elev, res, ox, oy, wf, ck, sk, sl, rho, x, along_tread):
-    """The clearance along one coordinate: x the station (along_tread, at rim direction
+    """The clearance along one coordinate: x the station (along_tread 1.0, at rim direction
     (ck, sk)) or the rim-angle offset from (ck, sk) (at station sl, radius rho)."""
-    if along_tread:
+    if along_tread > 0.5:
         return _surface_f(elev, res, ox, oy, wf, ck, sk, x, _tread_radius(wf, x))
     c, s = _turn(ck, sk, x)
     return _surface_f(elev, res, ox, oy, wf, c, s, sl, rho)
@@ -386,7 +394,9 @@ def _surface_at(elev, res, ox, oy, wf, ck, sk, sl, rho, x, along_tread):
 
 @njit(**INNER)
 def _golden(elev, res, ox, oy, wf, ck, sk, sl, rho, lo, hi, along_tread):
-    """Golden-section minimum of the clearance along one coordinate over [lo, hi]."""
+    """Golden-section minimum of the clearance along one coordinate over [lo, hi]:
+    along_tread 1.0 the station, 0.0 the rim angle (a float: a literal bool or int would
+    have numba compile this and :func:`_surface_at` once for each value)."""
     gr = 0.6180339887498949
     a = lo
     b = hi
@@ -514,6 +524,11 @@ def _lowest_vertex(elev, res, ox, oy, wf, ellipsoid):
     point there (the surface interpolates its nodes)."""
     nx, ny = elev.shape
     ext = max(wf[11], wf[12])
+    # the ellipsoid's shadow, with a hair to spare: no node outside it meets the wheel
+    R2 = wf[11] * wf[11]
+    W2 = wf[12] * wf[12]
+    ex = math.sqrt(R2 * (wf[3] * wf[3] + wf[6] * wf[6]) + W2 * wf[8] * wf[8]) * (1.0 + 1e-9) + 1e-12
+    ey = math.sqrt(R2 * (wf[4] * wf[4] + wf[7] * wf[7]) + W2 * wf[9] * wf[9]) * (1.0 + 1e-9) + 1e-12
     i0 = min(max(math.floor((wf[0] - ext - ox) / res), 0), nx - 1)
     i1 = max(min(math.ceil((wf[0] + ext - ox) / res), nx - 1), 0)
     j0 = min(max(math.floor((wf[1] - ext - oy) / res), 0), ny - 1)
@@ -524,11 +539,14 @@ def _lowest_vertex(elev, res, ox, oy, wf, ellipsoid):
     yb = 0.0
     for i in range(i0, i1 + 1):
         x = ox + i * res
+        inside = ellipsoid and abs(x - wf[0]) <= ex
         for j in range(j0, j1 + 1):
             hij = elev[i, j]
             hmax = max(hmax, hij)
-            if ellipsoid:
+            if inside:
                 y = oy + j * res
+                if abs(y - wf[1]) > ey:
+                    continue
                 z = _underside(wf, x, y)
                 if not math.isnan(z) and -z - hij < gbest:
                     gbest, xb, yb = -z - hij, x, y
@@ -551,13 +569,18 @@ def _support(cx, cy, cz, e1x, e1y, e1z, e2x, e2y, ax, ay, az, R, W, gx, gy):
 
 
 @njit(**INNER)
-def _exact_min(elev, res, ox, oy, wf):
+def _exact_min(elev, res, ox, oy, wf, gv, xv, yv):
     """The exact least clearance of the ellipsoid wheel over the triangulated ground under
     it, (g, x, y, z) of the contact: the lowest of the wheel's support point along each
     triangle's normal (where it lies over that triangle), its support point within the
     vertical plane of each triangle edge (where it lies over the edge: a crease, the rim
-    of a rock) and the underside over each node (a vertex). Creases the samples straddle
-    cannot hide from it."""
+    of a rock) and the underside over each node (a vertex: ``(gv, xv, yv)``, the node
+    :func:`_lowest_vertex` found, inf if none). Creases the samples straddle cannot hide
+    from it. Cells, edges and faces whose ground stays too far below the wheel to beat the
+    best so far are skipped (the wheel lies within the sphere of its largest radius of
+    curvature at its lowest point), the best starting from the node and a face contact
+    near that point; the elements are visited in one fixed order and the first lowest is
+    kept, so the skips never change the result."""
     cx, cy, cz = wf[0], wf[1], wf[2]
     e1x, e1y, e1z, e2x, e2y = wf[3], wf[4], wf[5], wf[6], wf[7]
     ax, ay, az = wf[8], wf[9], wf[10]
@@ -578,15 +601,37 @@ def _exact_min(elev, res, ox, oy, wf):
     # the underside rises at least d^2 / (2 rho) at d from B, rho = R^2 / W the largest
     # radius of curvature of the ellipsoid (it lies within the sphere of radius rho at B)
     inv2rho = 0.5 * W / (R * R)
-    gb = np.inf
+    # the vertices, a bound for skipping edges and faces: the lowest node's clearance
+    gb = gv
     bx, by, bz = cx, cy, cz
-    for i in range(i0, i1 + 1):  # the vertices: a bound for skipping edges and faces
+    if gv < np.inf:
+        bx, by, bz = xv, yv, _underside(wf, xv, yv)
+    # a tighter cut for the skipping: the clearance of a face contact near B (the loop
+    # below finds it again in its turn; the cut only skips what cannot be the lowest)
+    cut = gb
+    fx, fy = bot_x, bot_y
+    for _ in range(FACE_GUESSES):
+        u = (fx - ox) / res
+        v = (fy - oy) / res
+        if not (0.0 <= u < nx - 1 and 0.0 <= v < ny - 1):
+            break
+        i = int(u)
+        j = int(v)
+        lower = (u - i) + (v - j) <= 1.0
+        h00, h10, h01, h11 = elev[i, j], elev[i + 1, j], elev[i, j + 1], elev[i + 1, j + 1]
+        if lower:
+            gx, gy, h0 = (h10 - h00) / res, (h01 - h00) / res, h00
+        else:
+            gx, gy, h0 = (h11 - h01) / res, (h11 - h10) / res, h01 + h10 - h11
+        X, Y, Z = _support(cx, cy, cz, e1x, e1y, e1z, e2x, e2y, ax, ay, az, R, W, gx, gy)
         px = ox + i * res
-        for j in range(j0, j1 + 1):
-            py = oy + j * res
-            z = _underside(wf, px, py)
-            if not math.isnan(z) and -z - elev[i, j] < gb:
-                gb, bx, by, bz = -z - elev[i, j], px, py, z
+        py = oy + j * res
+        s = (X - px) / res
+        t = (Y - py) / res
+        if 0.0 <= s <= 1.0 and 0.0 <= t <= 1.0 and ((s + t <= 1.0) == lower):
+            cut = min(cut, -gx * X - gy * Y - Z + gx * px + gy * py - h0)
+            break
+        fx, fy = X, Y  # the face under that support point next
     for i in range(i0, i1 + 1):
         px = ox + i * res
         for j in range(j0, j1 + 1):
@@ -602,7 +647,8 @@ def _exact_min(elev, res, ox, oy, wf):
                 hi = max(hi, elev[i, j + 1])
                 if i + 1 < nx:
                     hi = max(hi, elev[i + 1, j + 1])
-            if bot_e + (dx * dx + dy * dy) * inv2rho - hi > gb:
+            lift = bot_e + (dx * dx + dy * dy) * inv2rho
+            if lift - hi > cut + PRUNE_SLACK:
                 continue
             for e in range(3):  # along x, along y, the cell's diagonal (i+1, j)-(i, j+1)
                 i_a = i + 1 if e == 2 else i
@@ -612,6 +658,15 @@ def _exact_min(elev, res, ox, oy, wf):
                     continue
                 qx = ox + i_a * res
                 qz = elev[i_a, j]
+                # the same bound for the edge alone: its own distance from B and its nodes
+                if e == 0:
+                    de = dx * dx + (py - bot_y) * (py - bot_y)
+                elif e == 1:
+                    de = (px - bot_x) * (px - bot_x) + dy * dy
+                else:
+                    de = dx * dx + dy * dy
+                if bot_e + de * inv2rho - max(qz, elev[i_a + di, j + dj]) > cut + PRUNE_SLACK:
+                    continue
                 ln = res if e < 2 else res * math.sqrt(2.0)
                 ux = di * res / ln
                 uy = dj * res / ln
@@ -646,9 +701,12 @@ def _exact_min(elev, res, ox, oy, wf):
                     g = wx * X + wy * Y - Z + k * (ux * qx + uy * py) - qz
                     if g < gb:
                         gb, bx, by, bz = g, X, Y, Z
+                        cut = min(cut, gb)
             if i + 1 < nx and j + 1 < ny:  # the cell's two triangles
                 h00, h10, h01, h11 = pz, elev[i + 1, j], elev[i, j + 1], elev[i + 1, j + 1]
                 for lower in (True, False):
+                    if lift - max(h10, h01, h00 if lower else h11) > cut + PRUNE_SLACK:
+                        continue
                     if lower:
                         gx, gy, h0 = (h10 - h00) / res, (h01 - h00) / res, h00
                     else:
@@ -660,6 +718,7 @@ def _exact_min(elev, res, ox, oy, wf):
                         g = -gx * X - gy * Y - Z + gx * px + gy * py - h0
                         if g < gb:
                             gb, bx, by, bz = g, X, Y, Z
+                            cut = min(cut, gb)
     return gb, bx, by, bz
 
 
@@ -701,8 +760,10 @@ def _rim_clearance(elev, res, ox, oy, cx, cy, cz, ax, ay, az, radius, half_width
     ellipsoid = profile > 0.5 and half_width > 0.0
     # the nodes under the wheel: the lowest-clearance one, and the highest, which bounds
     # every sample's clearance from below (a sample that high above it is skipped)
-    gv, _, _, hmax = _lowest_vertex(elev, res, ox, oy, wf, ellipsoid)
+    gv, xv, yv, hmax = _lowest_vertex(elev, res, ox, oy, wf, ellipsoid)
     fbest = gv
+    kmin = nk
+    kmax = -1
     for k in range(nk):
         c = rim[0, k]
         s = rim[1, k]
@@ -716,11 +777,14 @@ def _rim_clearance(elev, res, ox, oy, cx, cy, cz, ax, ay, az, radius, half_width
             f = _surface_f(elev, res, ox, oy, wf, c, s, sl, rho)
             fk[k, j] = f
             fbest = min(fbest, f)
-    # the lowest sampled local minima of the (angle, station) grid within the margin, three at most
+            kmin = min(kmin, k)
+            kmax = k
+    # the lowest sampled local minima of the (angle, station) grid within the margin, three
+    # at most; only sampled angles can hold one (a skipped sample's bound stays above the margin)
     ks = (-1, -1, -1)
     js = (-1, -1, -1)
     fs = (np.inf, np.inf, np.inf)
-    for k in range(nk):
+    for k in range(kmin, kmax + 1):
         for j in range(ns):
             f = fk[k, j]
             if f > fbest + RIM_REFINE_MARGIN or f >= fs[2]:
@@ -736,8 +800,9 @@ def _rim_clearance(elev, res, ox, oy, cx, cy, cz, ax, ay, az, radius, half_width
                 ks, js, fs = (ks[0], ks[1], k), (js[0], js[1], j), (fs[0], fs[1], f)
     inv_r2 = 1.0 / (radius * radius)
     inv_w2 = 1.0 / (half_width * half_width) if ellipsoid else 0.0
-    # the candidates: (g, phi, station, px, py, pz), lowest first
-    best = np.full((2, 6), np.inf)
+    # the candidates: (g, phi, station, px, py, pz), lowest first (scalars: no array to allocate)
+    g0, f0, s0, x0, y0, z0 = np.inf, np.inf, np.inf, np.inf, np.inf, np.inf
+    g1, f1, s1, x1, y1, z1 = np.inf, np.inf, np.inf, np.inf, np.inf, np.inf
     edge = TREAD_TIP * half_width
     for mm in range(4):
         m = (mm + 3) % 4 if ellipsoid else mm  # an ellipsoid's exact minimum first
@@ -751,15 +816,15 @@ def _rim_clearance(elev, res, ox, oy, cx, cy, cz, ax, ay, az, radius, half_width
             sl, rho = tread[0, j], tread[1, j]
             g = fk[k, j]
             if ellipsoid:
-                if _angle_gap(-RIM_ARC + k * dphi, best[0, 1]) < 2.0 * dphi and abs(sl - best[0, 2]) < 2.0 * ds:
+                if _angle_gap(-RIM_ARC + k * dphi, f0) < 2.0 * dphi and abs(sl - s0) < 2.0 * ds:
                     continue  # the exact minimum's own basin
                 x = cx + sl * ax + rho * (ck * e1x + sk * e2x)
                 y = cy + sl * ay + rho * (ck * e1y + sk * e2y)
-                if g < best[0, 0] + REFINE_MARGIN:  # a second contact about to touch: refined
+                if g < g0 + REFINE_MARGIN:  # a second contact about to touch: refined
                     x, y, g = _refine_xy(elev, res, ox, oy, wf, x, y, g)
             else:
                 # a flat tread: the rim angle, the station across the tread, the rim angle again
-                t, gt = _golden(elev, res, ox, oy, wf, ck, sk, sl, rho, -dphi, dphi, False)
+                t, gt = _golden(elev, res, ox, oy, wf, ck, sk, sl, rho, -dphi, dphi, 0.0)
                 if gt >= g:
                     t = 0.0
                 else:
@@ -767,11 +832,11 @@ def _rim_clearance(elev, res, ox, oy, cx, cy, cz, ax, ay, az, radius, half_width
                 if ns > 1:
                     c, s = _turn(ck, sk, t)
                     u, gu = _golden(elev, res, ox, oy, wf, c, s, sl, rho, max(sl - ds, -edge), min(sl + ds, edge),
-                                    True)
+                                    1.0)
                     if gu < g:
                         sl, rho, g = u, _tread_radius(wf, u), gu
                         t2, gt = _golden(elev, res, ox, oy, wf, ck, sk, sl, rho, t - 0.5 * dphi, t + 0.5 * dphi,
-                                         False)
+                                         0.0)
                         if gt < g:
                             t, g = t2, gt
                 c, s = _turn(ck, sk, t)
@@ -780,7 +845,7 @@ def _rim_clearance(elev, res, ox, oy, cx, cy, cz, ax, ay, az, radius, half_width
         else:
             if not ellipsoid:
                 continue
-            g, x, y, z = _exact_min(elev, res, ox, oy, wf)
+            g, x, y, z = _exact_min(elev, res, ox, oy, wf, gv, xv, yv)
         if ellipsoid and m < 3:
             # on the ground's face (a planar triangle) under the point the exact minimum is
             # the wheel's support point along that face's normal: a plane's contact exactly
@@ -798,19 +863,23 @@ def _rim_clearance(elev, res, ox, oy, cx, cy, cz, ax, ay, az, radius, half_width
         phi = math.atan2(dx * e2x + dy * e2y, dx * e1x + dy * e1y + dz * e1z)
         sl = dx * ax + dy * ay + dz * az
         # keep the two lowest minima apart: two samples in angle or along the tread
-        apart = _angle_gap(phi, best[0, 1]) >= 2.0 * dphi or abs(sl - best[0, 2]) >= 2.0 * ds
-        if g < best[0, 0]:
-            if best[0, 0] < np.inf and apart:
-                for i in range(6):
-                    best[1, i] = best[0, i]
-            best[0, 0], best[0, 1], best[0, 2], best[0, 3], best[0, 4], best[0, 5] = g, phi, sl, x, y, z
-            if best[1, 0] < np.inf and _angle_gap(best[1, 1], phi) < 2.0 * dphi and abs(best[1, 2] - sl) < 2.0 * ds:
-                best[1, 0] = np.inf
-        elif g < best[1, 0] and apart:
-            best[1, 0], best[1, 1], best[1, 2], best[1, 3], best[1, 4], best[1, 5] = g, phi, sl, x, y, z
+        apart = _angle_gap(phi, f0) >= 2.0 * dphi or abs(sl - s0) >= 2.0 * ds
+        if g < g0:
+            if g0 < np.inf and apart:
+                g1, f1, s1, x1, y1, z1 = g0, f0, s0, x0, y0, z0
+            g0, f0, s0, x0, y0, z0 = g, phi, sl, x, y, z
+            if g1 < np.inf and _angle_gap(f1, phi) < 2.0 * dphi and abs(s1 - sl) < 2.0 * ds:
+                g1 = np.inf
+        elif g < g1 and apart:
+            g1, f1, s1, x1, y1, z1 = g, phi, sl, x, y, z
     for c in range(2):
-        b = 1 if (c == 1 and best[1, 0] < np.inf) else 0
-        px, py, pz = best[b, 3], best[b, 4], best[b, 5]
+        b = 1 if (c == 1 and g1 < np.inf) else 0
+        if c == 1 and b == 0:  # no second candidate: the first's point, g = inf
+            for i in range(1, 6):
+                cand[1, i] = cand[0, i]
+            cand[1, 0] = np.inf
+            break
+        px, py, pz = (x1, y1, z1) if b == 1 else (x0, y0, z0)
         h, hx, hy = _height(elev, res, ox, oy, px, py)
         # the contact normal is the wheel's surface normal: at the minimum it is the
         # terrain's where that is smooth, and on a crease (a rock rim, a step's top) or a
@@ -1450,67 +1519,70 @@ def _finish(elev, res, ox, oy, x, y, geo, out):
 
 
 @njit(cache=True)
-def _settle_kernel(elev, res, ox, oy, x, y, heading, steer, geo, rim, tread, q0, basis, warm, out):
-    """One settle with the global search and the derived fields: the row of `settle`. A
-    cold settle tries both initial guesses; a warm one whose result lifts a wheel, reaches
-    a stop or fails may sit in a higher local minimum, so it tries both cold starts too.
-    The converged result with the lowest centre of mass wins. (The search is written here,
-    not in a function of its own: every compiled function re-optimises all it calls when
-    it is first compiled, and one level less is seconds less on the first run.)"""
-    _settle_one(elev, res, ox, oy, x, y, heading, steer, geo, rim, tread, q0, basis, 0 if warm else 1, out)
-    if not (warm and out[_O_CONV] > 0.5 and out[_O_EXOTIC] < 0.5):
-        alt = np.empty(_O_SIZE)
-        alt_basis = np.empty(6, dtype=np.int64)
-        spent = out[_O_ITER]
-        for start in range(1 if warm else 2, 3):
-            _settle_one(elev, res, ox, oy, x, y, heading, steer, geo, rim, tread, q0, alt_basis, start, alt)
-            spent += alt[_O_ITER]
-            better = False
-            if alt[_O_CONV] > 0.5:
-                better = out[_O_CONV] < 0.5 or alt[_O_COM + 2] > out[_O_COM + 2] + 1e-7  # z down: lower CoM
-            elif out[_O_CONV] < 0.5:
-                better = alt[_O_RES] < out[_O_RES]
-            if better:  # element loops: a slice copy makes numba compile its shape-error message formatting
-                for i in range(out.shape[0]):
-                    out[i] = alt[i]
-                for i in range(6):
-                    basis[i] = alt_basis[i]
-        out[_O_ITER] = spent
-    _finish(elev, res, ox, oy, x, y, geo, out)
+def _settle_path_kernel(elev, res, ox, oy, steers, geo, rim, tread, q0, basis0, warm0, out, bases):
+    """Settle every pose of a path, each warm-started from the one before (the first from
+    q0 and basis0 if warm0); the start is extrapolated from the two before (secant
+    predictor) while the active set holds. ``out`` holds the poses' rows (layout _O_*,
+    flat: row k at ``k * _O_SIZE``), each coming in with its pose (x, y at _O_POS,
+    _O_POS + 1, the heading at _O_HEADING) and leaving settled; ``bases`` (flat, six a
+    pose) gets the final bases; it may be basis0 itself for a path of one pose.
+    ``settle()`` is such a path: this is the settle tree's one compiled entry point.
 
-
-@njit(cache=True)
-def _settle_path_kernel(elev, res, ox, oy, xs, ys, headings, steers, geo, rim, tread, q0, basis0, warm0,
-                        out, bases):
-    """Settle every pose of a path, each warm-started from the one before; the start is
-    extrapolated from the two before (secant predictor) while the active set holds."""
+    Each pose gets the global search: a cold settle tries both initial guesses; a warm
+    one whose result lifts a wheel, reaches a stop or fails may sit in a higher local
+    minimum, so it tries both cold starts too. The converged result with the lowest
+    centre of mass wins. (The search is written here, not in a function of its own:
+    every compiled function re-optimises all it calls when it is first compiled, and
+    one level less is seconds less on the first run.)"""
     q = q0.copy()
     qprev = q0.copy()
     qs = np.empty(6)
     basis = basis0.copy()
+    alt = np.empty(_O_SIZE)
+    alt_basis = np.empty(6, dtype=np.int64)
     warm = warm0
     have_prev = False
-    for k in range(xs.shape[0]):
-        row = out[k]
+    n = out.shape[0] // _O_SIZE
+    for k in range(n):
+        row = out[k * _O_SIZE:(k + 1) * _O_SIZE]
+        x, y, heading = row[_O_POS], row[_O_POS + 1], row[_O_HEADING]
+        steer = steers[k]
         for i in range(6):
             qs[i] = q[i]
         if warm and have_prev:
-            d0 = math.hypot(xs[k] - xs[k - 1], ys[k] - ys[k - 1])
-            d1 = math.hypot(xs[k - 1] - xs[k - 2], ys[k - 1] - ys[k - 2]) if k >= 2 else 0.0
+            b1 = (k - 1) * _O_SIZE + _O_POS  # the poses before, settled: x, y kept in place
+            b2 = b1 - _O_SIZE
+            d0 = math.hypot(x - out[b1], y - out[b1 + 1])
+            d1 = math.hypot(out[b1] - out[b2], out[b1 + 1] - out[b2 + 1]) if k >= 2 else 0.0
             if d1 > 0.0:
                 ratio = min(d0 / d1, 2.0)
                 for i in range(6):
                     qs[i] = q[i] + ratio * (q[i] - qprev[i])
-        _settle_kernel(elev, res, ox, oy, xs[k], ys[k], headings[k], steers[k], geo, rim, tread, qs, basis,
-                       warm, row)
+        _settle_one(elev, res, ox, oy, x, y, heading, steer, geo, rim, tread, qs, basis, 0 if warm else 1, row)
+        if not (warm and row[_O_CONV] > 0.5 and row[_O_EXOTIC] < 0.5):
+            spent = row[_O_ITER]
+            for start in range(1 if warm else 2, 3):
+                _settle_one(elev, res, ox, oy, x, y, heading, steer, geo, rim, tread, qs, alt_basis, start, alt)
+                spent += alt[_O_ITER]
+                better = False
+                if alt[_O_CONV] > 0.5:
+                    better = row[_O_CONV] < 0.5 or alt[_O_COM + 2] > row[_O_COM + 2] + 1e-7  # z down: lower CoM
+                elif row[_O_CONV] < 0.5:
+                    better = alt[_O_RES] < row[_O_RES]
+                if better:  # element loops: a slice copy makes numba compile its shape-error message formatting
+                    for i in range(row.shape[0]):
+                        row[i] = alt[i]
+                    for i in range(6):
+                        basis[i] = alt_basis[i]
+            row[_O_ITER] = spent
+        _finish(elev, res, ox, oy, x, y, geo, row)
+        row[_O_HEADING] = heading
+        same = row[_O_CONV] > 0.5 and warm and k >= 1
         for i in range(6):
-            bases[k, i] = basis[i]
+            if same and basis[i] != bases[6 * (k - 1) + i]:
+                same = False
+            bases[6 * k + i] = basis[i]
         ok = row[_O_CONV] > 0.5
-        same = ok and warm
-        if same:
-            for i in range(6):
-                if bases[k, i] != bases[k - 1, i] if k >= 1 else True:
-                    same = False
         for i in range(6):
             qprev[i] = q[i]
             q[i] = row[_O_Q + i]
@@ -1616,8 +1688,8 @@ class SettlePath:
 
 _PACKED: dict[tuple, tuple[RoverGeometry, np.ndarray]] = {}
 _TRIG: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
-_NO_STEER = np.zeros(4)  # writable like every kernel argument but the terrain: one specialisation
-_NO_STEER_VIEW = _NO_STEER.view()  # what results show of it: read-only
+_NO_STEER = np.zeros((1, 4))  # writable like every kernel argument but the terrain: one specialisation
+_NO_STEER_VIEW = _NO_STEER[0]  # what results show of it: read-only
 _NO_STEER_VIEW.setflags(write=False)
 #: bit masks of the kernel -> names
 _LIFTED_NAMES = tuple(tuple(w for i, w in enumerate(C.WHEELS) if m >> i & 1) for m in range(64))
@@ -1819,10 +1891,10 @@ def _prepared(terrain: Terrain, rover, idd) -> _Prepared | None:
 
 
 def _kernel_entry(args) -> object:
-    """The compiled specialisation of `_settle_kernel` for these argument types: calling it
-    skips the dispatcher's per-call type matching (arguments of fixed types only)."""
-    sig = tuple(_settle_kernel.typeof_pyval(a) for a in args)
-    cres = _settle_kernel.overloads.get(sig)
+    """The compiled specialisation of `_settle_path_kernel` for these argument types:
+    calling it skips the dispatcher's per-call type matching (arguments of fixed types only)."""
+    sig = tuple(_settle_path_kernel.typeof_pyval(a) for a in args)
+    cres = _settle_path_kernel.overloads.get(sig)
     return None if cres is None else cres.entry_point
 
 
@@ -1853,15 +1925,21 @@ def settle(terrain, x: float, y: float, heading: float, *, rover=None, initial=N
     st = _steer_array(steer)
     q0, basis, warm = _warm(initial)
     out = np.empty(_O_SIZE)
-    args = (elev, res, ox, oy, x, y, heading, st, geo, rim, tread, q0, basis, warm, out)
+    out[_O_POS] = x
+    out[_O_POS + 1] = y
+    out[_O_HEADING] = heading
+    # settle_path's kernel with a path of one pose (the one compiled entry point); the
+    # final basis replaces the start's in `basis`, the kernel's own copy
+    args = (elev, res, ox, oy, _NO_STEER if st is _NO_STEER else st.reshape(1, 4), geo, rim, tread, q0, basis, warm,
+            out, basis)
     if prep is not None and st is _NO_STEER:  # every argument of a type fixed by the cache
         if prep.entry is None:
-            _settle_kernel(*args)
-            prep.entry = _kernel_entry(args) or _settle_kernel
+            _settle_path_kernel(*args)
+            prep.entry = _kernel_entry(args) or _settle_path_kernel
         else:
             prep.entry(*args)
     else:
-        _settle_kernel(*args)
+        _settle_path_kernel(*args)
     out.setflags(write=False)
     basis.setflags(write=False)
     if st is _NO_STEER:
@@ -1893,12 +1971,12 @@ def settle_path(terrain, xs, ys, headings, *, rover=None, steer=None, initial=No
     before (the first from `initial`, if given). `steer` is (4,) or (n, 4); `idd` the IDD
     joint angles for the centre of mass, as for :func:`settle`."""
     xs, ys, hs = np.broadcast_arrays(*(np.atleast_1d(np.asarray(v, dtype=float)) for v in (xs, ys, headings)))
-    xs, ys, hs = (np.array(v, dtype=float) for v in (xs, ys, hs))  # contiguous, writable copies
     if xs.ndim != 1:
         raise ArgumentError("settle_path takes 1-D xs, ys, headings")
     if not (np.isfinite(xs).all() and np.isfinite(ys).all() and np.isfinite(hs).all()):
         raise ArgumentError("settle_path needs finite poses")
     n = xs.shape[0]
+    hs = np.array(hs, dtype=float)  # the result's: a contiguous copy
     terrain = _terrain(terrain)
     rv = _rover(rover)
     geo = _pack_rover(rv, idd)
@@ -1906,9 +1984,12 @@ def settle_path(terrain, xs, ys, headings, *, rover=None, steer=None, initial=No
     st = _steer_array(steer, n)
     q0, basis, warm = _warm(initial)
     out = np.empty((n, _O_SIZE))
+    out[:, _O_POS] = xs
+    out[:, _O_POS + 1] = ys
+    out[:, _O_HEADING] = hs
     bases = np.empty((n, 6), dtype=np.int64)
     elev, res, ox, oy = terrain.kernel_args
-    _settle_path_kernel(elev, res, ox, oy, xs, ys, hs, st, geo, rim, tread, q0, basis, warm, out, bases)
+    _settle_path_kernel(elev, res, ox, oy, st, geo, rim, tread, q0, basis, warm, out.reshape(-1), bases.reshape(-1))
     return SettlePath(
         position=out[:, _O_POS:_O_POS + 3], heading=hs, pitch=out[:, _O_Q + 2], roll=out[:, _O_Q + 1],
         rocker=out[:, _O_ROCKER:_O_ROCKER + 2], bogie=out[:, _O_Q + 4:_O_Q + 6],
