@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from rehearsal.model import constants as C
 from rehearsal.model import frames
@@ -26,6 +27,16 @@ from rehearsal.model.mjcf import name_id, subtree_bodies
 #: it whatever the force (the stowed arm shoved aside by a rock: 0.1-0.2 mm at hundreds of
 #: newtons), so any contact of a non-wheel part is one.
 DEPTH_TOL = 0.0
+
+
+@njit(cache=True)
+def _touches_terrain(geom, ncon, terrain, parts) -> bool:
+    """Whether any of the first ``ncon`` contacts is between the terrain and a part."""
+    for k in range(ncon):
+        g0, g1 = geom[k, 0], geom[k, 1]
+        if (g0 == terrain and parts[g1]) or (g1 == terrain and parts[g0]):
+            return True
+    return False
 
 
 @dataclass
@@ -70,6 +81,8 @@ class CollisionWatch:
         if n == 0:
             return
         g = np.asarray(d.contact.geom)[:n]
+        if not _touches_terrain(g, n, self.terrain, self.parts):  # the usual sample: wheels alone
+            return
         dist = np.asarray(d.contact.dist)[:n]
         other = np.where(g[:, 0] == self.terrain, g[:, 1], np.where(g[:, 1] == self.terrain, g[:, 0], -1))
         hit = [k for k in np.flatnonzero((other >= 0) & (dist < -DEPTH_TOL)) if self.parts[int(other[k])]]

@@ -169,12 +169,14 @@ class DeepSim:
                  params: DeepSimParams | None = None, thresholds: AlertThresholds | None = None,
                  soil="rigid"):
         self.terrain = Terrain.load(terrain)
+        self._bounds = self.terrain.bounds
         self.rover = rover
         self.geometry = load_rover(rover)
         self.params = params or DEFAULT_DEEPSIM_PARAMS
         self.thresholds = thresholds or AlertThresholds()
         self.model = build_deep_model(self.terrain, rover, self.params.contact)
         self.data = mujoco.MjData(self.model)
+        self._opt = self.model.opt  # bound once: each ``model.opt`` makes a new wrapper
         self.collision_watch = CollisionWatch(self.model)
         self.physics = RoverPhysics(self.model, self.data, self.geometry,
                                     park_noslip_iterations=self.params.park_noslip_iterations)
@@ -364,8 +366,8 @@ class DeepSim:
 
     def _advance(self, duration: float) -> None:
         """Integrate ``duration`` s (at least one step) and leave the forward pass done."""
-        m, d = self.model, self.data
-        n = max(1, int(round(duration / m.opt.timestep)))
+        m, d, opt = self.model, self.data, self._opt
+        n = max(1, int(round(duration / opt.timestep)))
         for hook in self.update_hooks:
             hook(d)
         tr = self.traction
@@ -382,29 +384,25 @@ class DeepSim:
             self.steps += n
             return
         mujoco.mj_step2(m, d)
-        if ground is not None:
-            # the planes follow the wheels: placed every ``ground_update_steps`` steps before
-            # the step's collision (rehearsal.deep.local_ground)
-            # (the advance makes n collision passes: n - 1 in full steps, the last in mj_step1)
-            every, c = ground.every, 0
-            flags = m.opt.disableflags
-            m.opt.disableflags = flags | _NO_SENSORS
+        if ground is not None or n > 1:
+            flags = opt.disableflags
+            opt.disableflags = flags | _NO_SENSORS
             try:
-                while c < n:
-                    ground.update()
-                    full = min(every, n - 1 - c)
-                    if full > 0:
-                        mujoco.mj_step(m, d, nstep=full)
-                    c += every
+                if ground is None:
+                    mujoco.mj_step(m, d, nstep=n - 1)
+                else:
+                    # the planes follow the wheels: placed every ``ground_update_steps`` steps
+                    # before the step's collision (rehearsal.deep.local_ground) (the advance
+                    # makes n collision passes: n - 1 in full steps, the last in mj_step1)
+                    every, c = ground.every, 0
+                    while c < n:
+                        ground.update()
+                        full = min(every, n - 1 - c)
+                        if full > 0:
+                            mujoco.mj_step(m, d, nstep=full)
+                        c += every
             finally:
-                m.opt.disableflags = flags
-        elif n > 1:
-            flags = m.opt.disableflags
-            m.opt.disableflags = flags | _NO_SENSORS
-            try:
-                mujoco.mj_step(m, d, nstep=n - 1)
-            finally:
-                m.opt.disableflags = flags
+                opt.disableflags = flags
         mujoco.mj_step1(m, d)  # with the sensors: the readings are of this state
         self.steps += n
 
@@ -412,6 +410,13 @@ class DeepSim:
         """The VO sensor's fix of the true pose (None: the update did not converge)."""
         pose = self.physics.pose()
         return self.visual_odometer.fix(pose.position, pose.heading)
+
+    def _on_map(self, s: RoverState) -> bool:
+        """Every wheel centre of ``s`` on the terrain map, edges included (Terrain.contains,
+        on the bounds read once)."""
+        (x0, x1), (y0, y1) = self._bounds
+        wheels = s.wheel_centers if s.wheel_centers is not None else s.pose.position[None]
+        return all(x0 <= x <= x1 and y0 <= y <= y1 for x, y, _ in wheels.tolist())
 
     def _check(self) -> str | None:
         problem = self.physics.problem()
@@ -472,8 +477,7 @@ class DeepSim:
             s = phys.state(d.time - t0, command.index)
             if watch is not None:
                 watch.sample(d, float(s.t))
-            wheels = s.wheel_centers if s.wheel_centers is not None else s.pose.position[None]
-            if not np.all(self.terrain.contains(wheels[:, 0], wheels[:, 1])):
+            if not self._on_map(s):
                 off_map = s  # a wheel past the edge: the terrain is unknown beyond, stop here
                 states.append(s)
                 break

@@ -56,6 +56,12 @@ def _count_wheel_contacts(geom, ncon, is_ground, wheel_of_geom, out):
             out[w] += 1
 
 
+def _gather(*groups) -> tuple[np.ndarray, tuple]:
+    """The index arrays ``groups`` end to end, and each one's (start, stop) in the result."""
+    ends = np.cumsum([len(g) for g in groups])
+    return np.concatenate(groups), tuple(zip((0, *ends[:-1].tolist()), ends.tolist()))
+
+
 class RoverPhysics:
     """Named access to the MER rover in a MuJoCo model/data pair (dm_control-style
     getters): sensors as the flight software reads them, servo commands, the true pose."""
@@ -108,6 +114,9 @@ class RoverPhysics:
         self.a_drive = np.array([oid(A, n) for n in C.DRIVE_JOINTS])
         self.a_heads = np.array([oid(A, n) for n in (*C.IDD_JOINTS, *C.PMA_JOINTS, *C.HGA_JOINTS)])
         self.q_heads = np.r_[self.q_idd, self.q_pma, self.q_hga]
+        # one gather of qpos for what a sample or a reading holds, split into views of the copy
+        self._q_state, self._state_parts = _gather(self.q_steer, self.q_idd, self.q_pma, self.q_hga)
+        self._q_read, self._read_parts = _gather(self.q_steer, self.q_drive, self.q_rocker, self.q_bogie)
         self.v_drive = np.array([model.jnt_dofadr[oid(J, n)] for n in C.DRIVE_JOINTS])
         sid = oid(mujoco.mjtObj.mjOBJ_SENSOR, C.IMU_QUAT_SENSOR)
         self.s_quat = int(model.sensor_adr[sid])
@@ -117,6 +126,7 @@ class RoverPhysics:
         # views into MjData (its arrays keep their memory): the health check runs every update
         self._warning_number, self._qpos, self._qvel = data.warning.number, data.qpos, data.qvel
         self._sensordata = data.sensordata
+        self._xmat, self._site_xpos = data.xmat, data.site_xpos
         self.minimum_z = float(model.geom_pos[self.terrain_geom][2]) - float(
             model.hfield_size[model.geom_dataid[self.terrain_geom]][3])
         self.warning_counts = self._warnings()
@@ -145,23 +155,25 @@ class RoverPhysics:
 
     def readings(self, visual_pose: fsw.VisualPose | None = None) -> fsw.SensorReadings:
         """What the flight software reads (call after the forward pass: ``mj_step1``)."""
-        return fsw.SensorReadings(t=float(self.data.time), steer=self.steer_angles(), wheel=self.wheel_angles(),
-                                  imu_quat=self.imu_quat(), rocker=self.rocker_angles(),
-                                  bogie=self.bogie_angles(), visual_pose=visual_pose)
+        q = self._qpos[self._q_read]  # a copy: the readings own it
+        steer, wheel, rocker, bogie = (q[a:b] for a, b in self._read_parts)
+        s = self.s_quat
+        return fsw.SensorReadings(t=float(self.data.time), steer=steer, wheel=wheel,
+                                  imu_quat=self._sensordata[s:s + 4].copy(), rocker=rocker, bogie=bogie,
+                                  visual_pose=visual_pose)
 
     def pose(self) -> Pose:
         """The true pose: the ``rover_frame`` site (at the body origin) with the body's axes
         (:func:`rehearsal.model.frames.site_pose_from_mj`, written out on the five matrix
         entries it reads: the executive's loop asks for it every update)."""
-        d = self.data
-        m = d.xmat[self.body].tolist()
+        m = self._xmat[self.body].tolist()
         # R_site = FLIP R_mj FLIP: the entries (2,0) and (1,0) change sign, (0,0), (2,1), (2,2) do not
         pitch = math.asin(min(1.0, max(-1.0, m[6])))
         heading = math.atan2(-m[3], m[0])
         roll = math.atan2(m[7], m[8])
-        q = d.qpos
+        q = self._qpos
         rk, bg = self.q_rocker, self.q_bogie
-        return Pose(d.site_xpos[self.frame_site] * _FLIP, heading, pitch, roll,
+        return Pose(self._site_xpos[self.frame_site] * _FLIP, heading, pitch, roll,
                     (float(q[rk[0]]), float(q[rk[1]])), (float(q[bg[0]]), float(q[bg[1]])))
 
     def attitude(self) -> np.ndarray:
@@ -171,17 +183,17 @@ class RoverPhysics:
     def forward_axis(self) -> np.ndarray:
         """The rover's x axis in the site frame: the first column of :meth:`attitude`
         (FLIP R_mj FLIP: the body x axis with its y and z negated), without the products."""
-        m = self.data.xmat[self.body]
+        m = self._xmat[self.body]
         return np.array([m[0], -m[3], -m[6]])
 
     def turn_center_site(self) -> np.ndarray:
         """True site-frame position of the turn centre C at axle height: midway between
         the middle wheels' centres (the point the wheel odometry measures)."""
-        x = self.data.site_xpos
+        x = self._site_xpos
         return (x[self.middle_sites[0]] + x[self.middle_sites[1]]) * _HALF_FLIP
 
     def wheel_centers(self) -> np.ndarray:
-        return self.data.site_xpos[self.wheel_sites] * _FLIP  # frames.mj_to_site
+        return self._site_xpos[self.wheel_sites] * _FLIP  # frames.mj_to_site
 
     def set_ground(self, ground) -> None:
         """Stand the wheels on a :class:`~rehearsal.deep.local_ground.LocalGround` (its
@@ -201,9 +213,10 @@ class RoverPhysics:
         return self.contact_counts() > 0
 
     def state(self, t: float, command_index: int) -> RoverState:
-        q = self._qpos  # indexing with an index array copies: the state owns its arrays
+        q = self._qpos[self._q_state]  # indexing with an index array copies: the state owns its arrays
+        steer, idd, pma, hga = (q[a:b] for a, b in self._state_parts)
         return RoverState(t=float(t), pose=self.pose(), command_index=int(command_index),
-                          steer=q[self.q_steer], idd=q[self.q_idd], pma=q[self.q_pma], hga=q[self.q_hga],
+                          steer=steer, idd=idd, pma=pma, hga=hga,
                           wheel_centers=self.wheel_centers(), in_contact=self.wheel_contacts())
 
     # -- commands --
