@@ -100,6 +100,10 @@ class ContactSettings:
     #: rim-contact kernel reports a second contact, so an edge ahead gets its plane before
     #: the wheel reaches it; measured in item 6).
     ground_update_steps: int = 8
+    #: With the local ground: the height-field pairs of the other rover parts made only
+    #: while a part can reach the field before the next placement
+    #: (:mod:`rehearsal.deep.part_gate`; the same contacts, ~1/5 of a step saved).
+    part_gate: bool = True
 
     def __post_init__(self):
         if not (isinstance(self.ground_update_steps, int) and self.ground_update_steps >= 1):

@@ -68,6 +68,7 @@ from rehearsal.deep.contact import (
     build_deep_model,
 )
 from rehearsal.deep.local_ground import LocalGround
+from rehearsal.deep.part_gate import TerrainGate
 from rehearsal.deep.physics import RoverPhysics
 from rehearsal.deep.soil import load_soil
 from rehearsal.deep.traction import SoilTraction, wheel_size
@@ -191,6 +192,12 @@ class DeepSim:
                                       width=0.0 if shape == mujoco.mjtGeom.mjGEOM_SPHERE else width,
                                       ellipsoid=shape == mujoco.mjtGeom.mjGEOM_ELLIPSOID)
             self.physics.set_ground(self.ground)
+        #: the non-wheel parts' height-field pairs, on only within reach (rehearsal.deep.part_gate)
+        self.gate: TerrainGate | None = None
+        if self.ground is not None and self.params.contact.part_gate:
+            self.gate = TerrainGate(self.model, self.data, self.physics.terrain_geom,
+                                    np.flatnonzero(self.collision_watch.parts), self.physics.body)
+            self.physics.gate = self.gate
         #: the wheel-soil model (rehearsal.deep.soil); rigid: MuJoCo's Coulomb contact alone
         self.soil = load_soil(soil)
         self.traction: SoilTraction | None = None
@@ -371,7 +378,7 @@ class DeepSim:
         for hook in self.update_hooks:
             hook(d)
         tr = self.traction
-        ground = self.ground
+        ground, gate = self.ground, self.gate
         if tr is not None and tr.engaged:
             # the soil's forces change with the state: every step, from its forward pass
             for k in range(n):
@@ -380,6 +387,8 @@ class DeepSim:
                 tr.measure_loads()
                 if ground is not None and k % ground.every == 0:
                     ground.update()
+                    if gate is not None:
+                        gate.update(ground.every)
                 mujoco.mj_step1(m, d)
             self.steps += n
             return
@@ -397,6 +406,8 @@ class DeepSim:
                     every, c = ground.every, 0
                     while c < n:
                         ground.update()
+                        if gate is not None:
+                            gate.update(every)
                         full = min(every, n - 1 - c)
                         if full > 0:
                             mujoco.mj_step(m, d, nstep=full)

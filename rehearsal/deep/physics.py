@@ -80,6 +80,9 @@ class RoverPhysics:
         #: the wheels' local ground (rehearsal.deep.local_ground.LocalGround) or None when
         #: they touch the height field itself: set with :meth:`set_ground`
         self.ground = None
+        #: the parts' terrain gate (rehearsal.deep.part_gate.TerrainGate) or None: every
+        #: pair switched on when a state is set from outside (:meth:`place`)
+        self.gate = None
 
         def oid(kind, name):
             i = mujoco.mj_name2id(model, kind, name)
@@ -288,6 +291,8 @@ class RoverPhysics:
         d.ctrl[:] = 0.0
         d.ctrl[self.a_steer] = d.qpos[self.q_steer]
         self.hold_heads()
+        if self.gate is not None:
+            self.gate.all_on()
         if self.ground is not None:
             self.ground.refresh()
         mujoco.mj_forward(m, d)
