@@ -29,7 +29,9 @@ terrain at its 5 cm cells and resampled to 2 cm, the wheels on the height field
 (:mod:`rehearsal.deep.local_ground`, the default): real-time factor (CPU, one core, best
 of ``--repeats``), contacts per wheel, and the end of every command against the height
 field's; and the local ground placed every step (``local_every_step``) or every 16 steps, once
-an update (``local_every_16``), instead of every 8, each command's end also against every 8's;
+an update (``local_every_16``), instead of every 8, and without the terrain gate
+(``local_no_gate``, :mod:`rehearsal.deep.part_gate`), each command's end also against the
+default's;
 (8) impratio: a 30 deg TURN in place on flat ground after a 1 m DRIVE, how far short of
 its heading it ends on the height field (impratio 10) and on the local ground (10, 30, 100).
 
@@ -313,7 +315,8 @@ def section_cells(base: Terrain, quick: bool, repeats: int) -> list[dict]:
         ref = local = None
         for label, contact in (("hfield", HFIELD_CONTACT), ("local", ContactSettings()),
                                ("local_every_step", ContactSettings(ground_update_steps=1)),
-                               ("local_every_16", ContactSettings(ground_update_steps=16))):
+                               ("local_every_16", ContactSettings(ground_update_steps=16)),
+                               ("local_no_gate", ContactSettings(part_gate=False))):
             best = None
             for _ in range(repeats):
                 sim = DeepSim(terrain, params=DeepSimParams(contact=contact))

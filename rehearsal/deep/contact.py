@@ -47,6 +47,12 @@ the bundled terrain ``rehearsal/examples/meridiani_patch.npz``, 481 x 481 cells 
    friction, compliant per contact, crept more: a 30 deg TURN on flat ground ended
    0.22 deg short at impratio 10 (0.15 on the height field); impratio 30 gives the
    height field's 0.15 back at no cost (100: the same; ``bench_deepsim.py --only impratio``).
+7. Terrain gate (:mod:`rehearsal.deep.part_gate`, ``part_gate``): with the wheels on the
+   local ground, the ~30 other rover parts still met the height field in MuJoCo's narrow
+   phase every step (~14 us of a ~72 us step on the bundled terrain); their pairs are now
+   switched off while a part cannot reach the field before the next placement. The same
+   contacts: the bench's cells sequence ends bit-identical with the gate and without
+   (``local_no_gate``), as do the deep-sim tests' (tests/deep/test_part_gate.py).
 
 Choice (:data:`DEFAULT_CONTACT`): ellipsoid wheels of the model's radius and width
 against the local ground, time step 1/128 s (7.8 ms: an 8 Hz update is exactly 16

@@ -44,7 +44,9 @@ physics advance).
 
 Contact settings and their measurements: :mod:`rehearsal.deep.contact`; the wheels'
 local ground (planes fitted to the height map under each wheel, placed twice per update
-in :meth:`DeepSim._advance`): :mod:`rehearsal.deep.local_ground`; the parking brake:
+in :meth:`DeepSim._advance`): :mod:`rehearsal.deep.local_ground`; the other parts'
+height-field pairs, switched off at each placement while a part is out of reach of the
+field: :mod:`rehearsal.deep.part_gate`; the parking brake:
 :mod:`rehearsal.deep.physics`; quick against deep: :mod:`rehearsal.deep.compare`.
 """
 from __future__ import annotations

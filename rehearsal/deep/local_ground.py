@@ -33,7 +33,9 @@ field by more than 0.2 mm and 0.05 deg (section 7) and costs a fifth of the spee
 What still collides with the height field: everything but the wheels (body, rockers,
 bogies, arm, mast): each wheel's body is excluded from the world body (MuJoCo's
 ``exclude``), and the planes collide with their own wheel only (a contype/conaffinity bit
-per wheel, above those the model uses).
+per wheel, above those the model uses). Those other parts meet the field only while they
+can reach it before the next placement (:mod:`rehearsal.deep.part_gate`, checked at each
+placement; the same contacts).
 
 Fidelity: the plane is the map's tangent plane at the disk's contact point; against a
 height-field prism the ellipsoid found the triangle of the bilinear cell under its

@@ -76,9 +76,7 @@ def _block_max(z, b):
     out = np.full(((nr + b - 1) // b, (nc + b - 1) // b), -np.inf)
     for r in range(nr):
         for c in range(nc):
-            v = z[r, c]
-            if v > out[r // b, c // b]:
-                out[r // b, c // b] = v
+            out[r // b, c // b] = max(out[r // b, c // b], z[r, c])
     return out
 
 
@@ -89,10 +87,10 @@ def _field_top(blocks, grid, shape, xlo, xhi, ylo, yhi):
     dy) of the vertices, ``shape`` = (rows, cols, vertices a block side)."""
     x0, y0, dx, dy = grid[0], grid[1], grid[2], grid[3]
     nrow, ncol, b = shape[0], shape[1], shape[2]
-    c0 = max(0, int(math.floor((xlo - x0) / dx)))
-    c1 = min(ncol - 1, int(math.ceil((xhi - x0) / dx)))
-    r0 = max(0, int(math.floor((ylo - y0) / dy)))
-    r1 = min(nrow - 1, int(math.ceil((yhi - y0) / dy)))
+    c0 = max(0, math.floor((xlo - x0) / dx))
+    c1 = min(ncol - 1, math.ceil((xhi - x0) / dx))
+    r0 = max(0, math.floor((ylo - y0) / dy))
+    r1 = min(nrow - 1, math.ceil((yhi - y0) / dy))
     top = -np.inf
     for kr in range(r0 // b, r1 // b + 1):
         for kc in range(c0 // b, c1 // b + 1):
