@@ -84,8 +84,9 @@ from rehearsal.model.terrain import Terrain
 from rehearsal.state import Pose, RoverState
 
 #: The sensors are read once per update, after the advance's last forward pass: the steps
-#: between skip them (the IMU quaternion and gyro are computed in mj_step1; the unread
-#: accelerometer is then the advance's first state's). Measured: ~4 us of ~60 a step.
+#: before it skip them (the IMU quaternion and gyro are computed in mj_step1; the unread
+#: accelerometer, an mj_step2 sensor that needs MuJoCo's post-constraint pass of every
+#: body, is not computed at all). Measured: ~4 us of ~60 a step.
 _NO_SENSORS = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
 
 # --- parameters ---------------------------------------------------------------------------
@@ -381,26 +382,26 @@ class DeepSim:
             hook(d)
         tr = self.traction
         ground, gate = self.ground, self.gate
-        if tr is not None and tr.engaged:
-            # the soil's forces change with the state: every step, from its forward pass
-            for k in range(n):
-                tr.apply()
+        flags = opt.disableflags
+        opt.disableflags = flags | _NO_SENSORS
+        try:
+            if tr is not None and tr.engaged:
+                # the soil's forces change with the state: every step, from its forward pass
+                for k in range(n):
+                    tr.apply()
+                    mujoco.mj_step2(m, d)
+                    tr.measure_loads()
+                    if ground is not None and k % ground.every == 0:
+                        ground.update()
+                        if gate is not None:
+                            gate.update(ground.every)
+                    if k < n - 1:
+                        mujoco.mj_step1(m, d)
+            else:
                 mujoco.mj_step2(m, d)
-                tr.measure_loads()
-                if ground is not None and k % ground.every == 0:
-                    ground.update()
-                    if gate is not None:
-                        gate.update(ground.every)
-                mujoco.mj_step1(m, d)
-            self.steps += n
-            return
-        mujoco.mj_step2(m, d)
-        if ground is not None or n > 1:
-            flags = opt.disableflags
-            opt.disableflags = flags | _NO_SENSORS
-            try:
                 if ground is None:
-                    mujoco.mj_step(m, d, nstep=n - 1)
+                    if n > 1:
+                        mujoco.mj_step(m, d, nstep=n - 1)
                 else:
                     # the planes follow the wheels: placed every ``ground_update_steps`` steps
                     # before the step's collision (rehearsal.deep.local_ground) (the advance
@@ -414,8 +415,8 @@ class DeepSim:
                         if full > 0:
                             mujoco.mj_step(m, d, nstep=full)
                         c += every
-            finally:
-                opt.disableflags = flags
+        finally:
+            opt.disableflags = flags
         mujoco.mj_step1(m, d)  # with the sensors: the readings are of this state
         self.steps += n
 

@@ -20,7 +20,8 @@ the map point under ``X`` with the map's normal (the crease's on an edge). The w
 ellipsoid then meets the plane as it met the height field's prism there (its support
 point toward the plane, the same soft contact, friction and priority: the plane geoms
 carry the terrain geom's contact parameters). A missing second candidate parks its
-plane :data:`PARKED_DEPTH` below the wheel, as does a contact off the map (the kernel
+plane :data:`PARKED_DEPTH` below the wheel and out of the collision (its conaffinity 0:
+MuJoCo pairs a plane on a body welded to the world with every body, each step), as does a contact off the map (the kernel
 clamps the map at its edge; the height field, like the map, ends there). The candidates come from the wheel pose of
 the last forward pass, and the planes stay until the next placement: at 5 cm/s a wheel
 moves 3 mm in 8 steps, the plane is tangent to the map where it touched, and rolling on
@@ -110,10 +111,12 @@ def add_local_ground(spec: mujoco.MjSpec) -> None:
 
 @njit(cache=True)
 def _place_planes(elev, res, ox, oy, xpos, xmat, wheels, radius, half_width, profile, rim, tread, fk, cand, mocap,
-                  pos, quat, gap):
+                  pos, quat, gap, planes, bits, geom_ca, body_ca):
     """For each wheel (geom ids ``wheels``, MuJoCo frame poses in ``xpos``/``xmat``): the
     rim-contact candidates on the map (site frame) -> planes at ``pos``/``quat`` of the
-    mocap bodies ``mocap[w, k]``; ``gap[w, k]`` the candidate's clearance (inf: parked)."""
+    mocap bodies ``mocap[w, k]``; ``gap[w, k]`` the candidate's clearance (inf: parked).
+    A parked plane's conaffinity (geom ``planes[0, w, k]``, body ``planes[1, w, k]``) is 0,
+    a placed one's ``bits[w, k]``."""
     nw, nk = mocap.shape
     for w in range(nw):
         gid = wheels[w]
@@ -134,6 +137,9 @@ def _place_planes(elev, res, ox, oy, xpos, xmat, wheels, radius, half_width, pro
             if not (0.0 <= u <= elev.shape[0] - 1 and 0.0 <= v <= elev.shape[1] - 1):
                 g = np.inf
             gap[w, k] = g
+            on = bits[w, k] if math.isfinite(g) else 0
+            geom_ca[planes[0, w, k]] = on
+            body_ca[planes[1, w, k]] = on
             if not math.isfinite(g):
                 pos[b, 0] = xpos[gid, 0]
                 pos[b, 1] = xpos[gid, 1]
@@ -197,6 +203,14 @@ class LocalGround:
         self.fk = np.empty((self.rim.shape[1], self.tread.shape[1]))
         self.cand = np.empty((2, 6))
         self.gap = np.full(self.mocap.shape, np.inf)
+        # a parked plane is taken out of the collision (its conaffinity 0): MuJoCo's broad
+        # phase pairs a plane on a world-welded body with every body, each step
+        self.planes = np.array([self.plane_geoms, model.geom_bodyid[self.plane_geoms]], np.int64)
+        self.bits = model.geom_conaffinity[self.plane_geoms].astype(np.int32)
+        if np.any(model.body_conaffinity[self.planes[1]] != self.bits) or np.any(
+                model.body_contype[self.planes[1]] != 0) or np.any(model.body_geomnum[self.planes[1]] != 1):
+            raise ModelError("the local ground's planes need a body of their own each, colliding through conaffinity")
+        self._geom_ca, self._body_ca = model.geom_conaffinity, model.body_conaffinity
         # MjData's arrays keep their memory for the data's life: bind the views once
         self._xpos, self._xmat = data.geom_xpos, data.geom_xmat
         self._pos, self._quat = data.mocap_pos, data.mocap_quat
@@ -205,7 +219,7 @@ class LocalGround:
         """Place every wheel's planes from the wheel poses of the last forward pass."""
         _place_planes(self.elev, self.res, self.ox, self.oy, self._xpos, self._xmat, self.wheel_geoms, self.radius,
                       self.half_width, self.profile, self.rim, self.tread, self.fk, self.cand, self.mocap, self._pos,
-                      self._quat, self.gap)
+                      self._quat, self.gap, self.planes, self.bits, self._geom_ca, self._body_ca)
 
     def refresh(self) -> None:
         """Kinematics of the present state, then the planes: for a state set from outside
