@@ -291,12 +291,12 @@ class TerrainGate:
         self._aabb = m.geom_aabb
         self._xpos, self._xmat, self._xanchor, self._qvel = data.geom_xpos, data.geom_xmat, data.xanchor, data.qvel
         self._body_xpos = data.xpos
-        self._dt = float(m.opt.timestep)
+        self._opt = m.opt  # bound once (each ``model.opt`` builds a wrapper); the step read at each update
 
     def update(self, steps: int) -> None:
         """Switch the parts for the next ``steps`` physics steps, from the last forward pass
         (a step behind the state: the reach covers ``steps + 1``)."""
-        t = (steps + 1) * self._dt
+        t = (steps + 1) * self._opt.timestep
         self.late += _gate(self.parts, self.bits, self.anc_ptr, self.anc, self.bodies, self.body_ptr,
                            self.body_geoms, self.blocks, self.grid, self.shape, self.root, t,
                            0.5 * self.accel * t * t + self.floor, self._xpos, self._xmat, self._aabb, self._xanchor,
