@@ -161,7 +161,9 @@ def _gate(parts, bits, anc_ptr, anc, bodies, body_ptr, body_geoms, blocks, grid,
 
 class TerrainGate:
     """The terrain gate of a compiled deep-sim scene (module docstring): :meth:`update`
-    before a step's collision; every part's pair on until the first update."""
+    before a step's collision; every part's pair on until the first update, and after
+    :meth:`all_on` (a state set from outside). The field's heights are read once, here: a
+    height field edited afterwards (:func:`rehearsal.model.scene.set_hfield`) needs a new gate."""
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, terrain_geom: int, parts, root_body: int, *,
                  max_acceleration: float = MAX_ACCELERATION, floor: float = FLOOR, block: float = BLOCK):
