@@ -44,7 +44,9 @@ physics advance).
 
 Contact settings and their measurements: :mod:`rehearsal.deep.contact`; the wheels'
 local ground (planes fitted to the height map under each wheel, placed twice per update
-in :meth:`DeepSim._advance`): :mod:`rehearsal.deep.local_ground`; the parking brake:
+in :meth:`DeepSim._advance`): :mod:`rehearsal.deep.local_ground`; the other parts'
+height-field pairs, switched off at each placement while a part is out of reach of the
+field: :mod:`rehearsal.deep.part_gate`; the parking brake:
 :mod:`rehearsal.deep.physics`; quick against deep: :mod:`rehearsal.deep.compare`.
 """
 from __future__ import annotations
@@ -68,6 +70,7 @@ from rehearsal.deep.contact import (
     build_deep_model,
 )
 from rehearsal.deep.local_ground import LocalGround
+from rehearsal.deep.part_gate import TerrainGate
 from rehearsal.deep.physics import RoverPhysics
 from rehearsal.deep.soil import load_soil
 from rehearsal.deep.traction import SoilTraction, wheel_size
@@ -81,8 +84,9 @@ from rehearsal.model.terrain import Terrain
 from rehearsal.state import Pose, RoverState
 
 #: The sensors are read once per update, after the advance's last forward pass: the steps
-#: between skip them (the IMU quaternion and gyro are computed in mj_step1; the unread
-#: accelerometer is then the advance's first state's). Measured: ~4 us of ~60 a step.
+#: before it skip them (the IMU quaternion and gyro are computed in mj_step1; the unread
+#: accelerometer, an mj_step2 sensor that needs MuJoCo's post-constraint pass of every
+#: body, is not computed at all). Measured: ~4 us of ~60 a step.
 _NO_SENSORS = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
 
 # --- parameters ---------------------------------------------------------------------------
@@ -169,12 +173,14 @@ class DeepSim:
                  params: DeepSimParams | None = None, thresholds: AlertThresholds | None = None,
                  soil="rigid"):
         self.terrain = Terrain.load(terrain)
+        self._bounds = self.terrain.bounds
         self.rover = rover
         self.geometry = load_rover(rover)
         self.params = params or DEFAULT_DEEPSIM_PARAMS
         self.thresholds = thresholds or AlertThresholds()
         self.model = build_deep_model(self.terrain, rover, self.params.contact)
         self.data = mujoco.MjData(self.model)
+        self._opt = self.model.opt  # bound once: each ``model.opt`` makes a new wrapper
         self.collision_watch = CollisionWatch(self.model)
         self.physics = RoverPhysics(self.model, self.data, self.geometry,
                                     park_noslip_iterations=self.params.park_noslip_iterations)
@@ -189,6 +195,12 @@ class DeepSim:
                                       width=0.0 if shape == mujoco.mjtGeom.mjGEOM_SPHERE else width,
                                       ellipsoid=shape == mujoco.mjtGeom.mjGEOM_ELLIPSOID)
             self.physics.set_ground(self.ground)
+        #: the non-wheel parts' height-field pairs, on only within reach (rehearsal.deep.part_gate)
+        self.gate: TerrainGate | None = None
+        if self.ground is not None and self.params.contact.part_gate:
+            self.gate = TerrainGate(self.model, self.data, self.physics.terrain_geom,
+                                    np.flatnonzero(self.collision_watch.parts), self.physics.body)
+            self.physics.gate = self.gate
         #: the wheel-soil model (rehearsal.deep.soil); rigid: MuJoCo's Coulomb contact alone
         self.soil = load_soil(soil)
         self.traction: SoilTraction | None = None
@@ -364,47 +376,47 @@ class DeepSim:
 
     def _advance(self, duration: float) -> None:
         """Integrate ``duration`` s (at least one step) and leave the forward pass done."""
-        m, d = self.model, self.data
-        n = max(1, int(round(duration / m.opt.timestep)))
+        m, d, opt = self.model, self.data, self._opt
+        n = max(1, int(round(duration / opt.timestep)))
         for hook in self.update_hooks:
             hook(d)
         tr = self.traction
-        ground = self.ground
-        if tr is not None and tr.engaged:
-            # the soil's forces change with the state: every step, from its forward pass
-            for k in range(n):
-                tr.apply()
+        ground, gate = self.ground, self.gate
+        flags = opt.disableflags
+        opt.disableflags = flags | _NO_SENSORS
+        try:
+            if tr is not None and tr.engaged:
+                # the soil's forces change with the state: every step, from its forward pass
+                for k in range(n):
+                    tr.apply()
+                    mujoco.mj_step2(m, d)
+                    tr.measure_loads()
+                    if ground is not None and k % ground.every == 0:
+                        ground.update()
+                        if gate is not None:
+                            gate.update(ground.every)
+                    if k < n - 1:
+                        mujoco.mj_step1(m, d)
+            else:
                 mujoco.mj_step2(m, d)
-                tr.measure_loads()
-                if ground is not None and k % ground.every == 0:
-                    ground.update()
-                mujoco.mj_step1(m, d)
-            self.steps += n
-            return
-        mujoco.mj_step2(m, d)
-        if ground is not None:
-            # the planes follow the wheels: placed every ``ground_update_steps`` steps before
-            # the step's collision (rehearsal.deep.local_ground)
-            # (the advance makes n collision passes: n - 1 in full steps, the last in mj_step1)
-            every, c = ground.every, 0
-            flags = m.opt.disableflags
-            m.opt.disableflags = flags | _NO_SENSORS
-            try:
-                while c < n:
-                    ground.update()
-                    full = min(every, n - 1 - c)
-                    if full > 0:
-                        mujoco.mj_step(m, d, nstep=full)
-                    c += every
-            finally:
-                m.opt.disableflags = flags
-        elif n > 1:
-            flags = m.opt.disableflags
-            m.opt.disableflags = flags | _NO_SENSORS
-            try:
-                mujoco.mj_step(m, d, nstep=n - 1)
-            finally:
-                m.opt.disableflags = flags
+                if ground is None:
+                    if n > 1:
+                        mujoco.mj_step(m, d, nstep=n - 1)
+                else:
+                    # the planes follow the wheels: placed every ``ground_update_steps`` steps
+                    # before the step's collision (rehearsal.deep.local_ground) (the advance
+                    # makes n collision passes: n - 1 in full steps, the last in mj_step1)
+                    every, c = ground.every, 0
+                    while c < n:
+                        ground.update()
+                        if gate is not None:
+                            gate.update(every)
+                        full = min(every, n - 1 - c)
+                        if full > 0:
+                            mujoco.mj_step(m, d, nstep=full)
+                        c += every
+        finally:
+            opt.disableflags = flags
         mujoco.mj_step1(m, d)  # with the sensors: the readings are of this state
         self.steps += n
 
@@ -412,6 +424,13 @@ class DeepSim:
         """The VO sensor's fix of the true pose (None: the update did not converge)."""
         pose = self.physics.pose()
         return self.visual_odometer.fix(pose.position, pose.heading)
+
+    def _on_map(self, s: RoverState) -> bool:
+        """Every wheel centre of ``s`` on the terrain map, edges included (Terrain.contains,
+        on the bounds read once)."""
+        (x0, x1), (y0, y1) = self._bounds
+        wheels = s.wheel_centers if s.wheel_centers is not None else s.pose.position[None]
+        return all(x0 <= x <= x1 and y0 <= y <= y1 for x, y, _ in wheels.tolist())
 
     def _check(self) -> str | None:
         problem = self.physics.problem()
@@ -472,8 +491,7 @@ class DeepSim:
             s = phys.state(d.time - t0, command.index)
             if watch is not None:
                 watch.sample(d, float(s.t))
-            wheels = s.wheel_centers if s.wheel_centers is not None else s.pose.position[None]
-            if not np.all(self.terrain.contains(wheels[:, 0], wheels[:, 1])):
+            if not self._on_map(s):
                 off_map = s  # a wheel past the edge: the terrain is unknown beyond, stop here
                 states.append(s)
                 break
