@@ -3,10 +3,12 @@ after an install.
 
 A run on an empty numba cache compiles every kernel it calls, one after the other, and
 about half of that time is the quick-sim settle kernel, which the run needs first; the
-rest (the IDD solver, the clearance checks, the navigation map, the terrain queries: the
-:data:`KERNELS`) it needs only later. :func:`start` forks a helper process that compiles
-those into numba's cache meanwhile, on a second core; when the run reaches one, numba finds
-it in the cache and loads it instead of compiling. The helper compiles them in the reverse
+rest (the IDD solver, the clearance checks, the navigation map, the terrain queries) it
+needs only later. :func:`start` forks a helper process that compiles those into numba's
+cache meanwhile, on a second core, and first two pieces of the settle kernel's own tree
+that the run's compile of it reaches only after its larger half (the LP step and the
+final pose): the :data:`KERNELS`. When the run reaches one, numba finds it in the cache
+and loads it instead of compiling. The helper compiles them in the reverse
 of the order the run first calls them, so that the run, which compiles itself whatever is
 not cached yet when it gets there, and the helper meet in the middle rather than compile
 the same kernels side by side.
@@ -53,6 +55,10 @@ LOCK_NAME = "rehearsal-cache.lock"
 #: reverse of the order the bundled example's quick-sim run first calls them (after the
 #: settle kernels). Each compiles with the one specialisation the run uses (:func:`signatures`).
 KERNELS = (
+    # first, two pieces of the settle kernel's own tree that the run's compile of it reaches
+    # late (after the rim contact's subtree, about half of it): the run loads them instead
+    ("rehearsal.kinematics.settle", "_lp"),
+    ("rehearsal.kinematics.settle", "_finish"),
     ("rehearsal.kinematics.idd_chassis", "_clear_many"),
     ("rehearsal.kinematics.idd", "_ranked"),
     ("rehearsal.kinematics.idd", "_limits_ok"),
@@ -83,6 +89,9 @@ def signatures() -> dict[tuple[str, str], tuple]:
     # the clearance checker's posed geoms: types, centres, axes, sizes, bounding radii, ...
     geoms = (ro(i8, 1), ro(f8, 2), ro(f8, 3), ro(f8, 2), ro(f8, 1), ro(f8, 2))
     return {
+        ("rehearsal.kinematics.settle", "_lp"): (
+            a(f8, 2), a(f8, 1), a(f8, 1), a(i8, 1), a(f8, 2), a(f8, 2), a(f8, 1), a(f8, 1), i8),
+        ("rehearsal.kinematics.settle", "_finish"): (ro(f8, 2), f8, f8, f8, f8, f8, a(f8, 1), a(f8, 1)),
         ("rehearsal.kinematics.idd_chassis", "_clear_many"): (
             a(f8, 2), ro(f8, 2), ro(f8, 3), ro(i8, 1), ro(i8, 1), ro(f8, 3), ro(f8, 1), ro(b1, 2), ro(i8, 1),
             ro(f8, 2), ro(f8, 3), ro(f8, 2), f8, a(b1, 1)),

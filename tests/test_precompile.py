@@ -46,12 +46,43 @@ print(json.dumps({f"{m}.{n}": [[str(t) for t in s] for s in precompile._dispatch
 """
 
 
+#: The pieces of the settle kernel's tree among KERNELS: compiled code calls them, so a
+#: process whose settle kernel comes from the cache never types them (no signatures).
+SETTLE_PIECES = [k for k in precompile.KERNELS if k[0] == "rehearsal.kinematics.settle"]
+
+
 def test_the_helpers_signatures_are_the_ones_a_run_calls():
     """After the bundled example's quick-sim run (no helper), every kernel of KERNELS holds
     one specialisation, the one the helper compiles: a helper compiling another would fill
     the cache with code the run never loads."""
     got = json.loads(_python(_RUN_SIGNATURES, **{precompile.SERIAL_ENV: "1"}))
     assert set(got) == {f"{m}.{n}" for m, n in precompile.KERNELS}
+    for name, (*run, helper) in got.items():
+        if tuple(name.rsplit(".", 1)) not in SETTLE_PIECES:
+            assert run == [helper], name
+
+
+_SETTLE_SIGNATURES = """
+import json
+from rehearsal import precompile
+from rehearsal.examples import demo_paths
+from rehearsal.kinematics.settle import settle
+from rehearsal.model.terrain import Terrain
+
+settle(Terrain.load(demo_paths()[1]), 0.0, 0.0, 0.3)
+sigs = precompile.signatures()
+print(json.dumps({f"{m}.{n}": [[str(t) for t in s] for s in precompile._dispatcher(m, n).signatures]
+                  + [[str(t) for t in sigs[(m, n)]]] for m, n in json.loads('%s')}))
+"""
+
+
+def test_the_settle_pieces_signatures_are_the_ones_the_settle_kernel_calls(tmp_path):
+    """The settle kernel compiled in a fresh process (an empty cache: its tree is typed)
+    calls each settle piece of KERNELS with the one specialisation the helper compiles."""
+    assert SETTLE_PIECES
+    got = json.loads(_python(_SETTLE_SIGNATURES % json.dumps(SETTLE_PIECES), cache=tmp_path / "numba",
+                             **{precompile.SERIAL_ENV: "1"}))
+    assert len(got) == len(SETTLE_PIECES)
     for name, (*run, helper) in got.items():
         assert run == [helper], name
 

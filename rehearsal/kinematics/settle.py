@@ -1101,10 +1101,7 @@ def _invert6(A, basis, Binv, T):
     return True
 
 
-# An explicit signature: the caller's `lowest = 0` first types as a literal 0, and numba
-# would compile _lp a second time for it (the kernels' first-run compile is what a user waits for).
-@njit("int64(float64[:, ::1], float64[::1], float64[::1], int64[::1], float64[:, ::1], float64[:, ::1], "
-      "float64[::1], float64[::1], int64)", **INNER)
+@njit(**INNER)
 def _lp(A, b, f, basis, Binv, T, d, mu, lowest):
     """Solve min f.d s.t. A d >= b by the simplex method from `basis` (warm) or from a
     dual-feasible basis (cold: the contact row `lowest` and one trust bound per angle).
@@ -1383,7 +1380,8 @@ def _settle_one(elev, res, ox, oy, x, y, heading, steer, geo, rim, tread, q0, ba
         for k in range(5):
             b[_R_TRUST + 2 * k] = -delta[k]
             b[_R_TRUST + 1 + 2 * k] = -delta[k]
-        status = _lp(A, b, gE, basis, Binv, T, d, mu, lowest)
+        # int64, not the literal 0 numba would first type `lowest = 0` as (a second compile of _lp)
+        status = _lp(A, b, gE, basis, Binv, T, d, mu, np.int64(lowest))
         if status != 0:
             break
         mumax = 0.0
