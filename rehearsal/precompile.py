@@ -46,6 +46,8 @@ import importlib
 import os
 import signal
 
+from rehearsal import second_core
+
 #: Set to 1 to compile every kernel in the rehearsing process (no helper process).
 SERIAL_ENV = "REHEARSAL_SERIAL_COMPILE"
 #: The lock file :func:`install_cache_lock` takes in each numba cache folder.
@@ -133,45 +135,24 @@ def missing(kernels=KERNELS) -> list[tuple[str, str]]:
     return [k for k in kernels if not _cached(_dispatcher(*k), sigs[k])]
 
 
-def cores() -> int:
-    """The cores this process may run on."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):
-        return os.cpu_count() or 1
-
-
-@contextlib.contextmanager
 def serial():
     """Within this block no helper starts (a batch case: the batch's workers, local or Ray,
     already fill the cores, and a Ray worker must not fork)."""
-    before = os.environ.get(SERIAL_ENV)
-    os.environ[SERIAL_ENV] = "1"
-    try:
-        yield
-    finally:
-        if before is None:
-            os.environ.pop(SERIAL_ENV, None)
-        else:
-            os.environ[SERIAL_ENV] = before
+    return second_core.serial(SERIAL_ENV)
 
 
 def usable() -> bool:
     """Whether a helper may compile here (see the module docstring); :func:`missing` decides
     whether one is needed."""
-    if os.environ.get(SERIAL_ENV, "").strip() not in ("", "0") or not hasattr(os, "fork") or cores() < 2:
+    if not second_core.may_fork(SERIAL_ENV):
         return False
     try:
         import fcntl  # noqa: F401  (the cache lock)
     except ImportError:
         return False
-    import multiprocessing
-
     from numba.core import caching, config
 
-    if config.DISABLE_JIT or not hasattr(caching, "IndexDataCacheFile"):
-        return False
-    return multiprocessing.parent_process() is None
+    return not config.DISABLE_JIT and hasattr(caching, "IndexDataCacheFile")
 
 
 def install_cache_lock() -> None:

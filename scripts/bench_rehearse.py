@@ -34,7 +34,7 @@ from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from rehearsal import Terrain, rehearse  # noqa: E402
+from rehearsal import Terrain, rehearse, second_core  # noqa: E402
 from rehearsal.outputs import forked
 from rehearsal.outputs.forked import SERIAL_ENV
 from rehearsal.outputs.plots import plot_attitude, plot_path  # noqa: E402
@@ -134,7 +134,7 @@ def main() -> None:
         "outputs_s": outputs, "terrain_load_s": statistics.median(loads), "repeat": args.repeat,
         "rehearse_cpu_s": statistics.median(runs_cpu), "with_outputs_cpu_s": statistics.median(with_out_cpu),
         "outputs_cpu_s": outputs_cpu, "load_average": [load_before, os.getloadavg()[0]],
-        "cores": forked.cores(), "outputs_helper": helper,
+        "cores": second_core.cores(), "outputs_helper": helper,
     }
     if serial:
         result["with_outputs_one_process_s"] = statistics.median(serial)

@@ -29,6 +29,7 @@ LAYERS = {
     "rehearsal.errors": 0,
     "rehearsal.gl": 0,
     "rehearsal.jit": 0,
+    "rehearsal.second_core": 0,
     "rehearsal.alerts": 0,
     "rehearsal.state": 0,
     "rehearsal.sequence": 0,

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from rehearsal import precompile
+from rehearsal import precompile, second_core
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Two cheap kernels of KERNELS: the helper's mechanism is the same for all of them.
@@ -173,15 +173,15 @@ def test_no_helper_where_it_is_turned_off_or_cannot_help(monkeypatch):
     assert not precompile.usable()
     assert precompile.start() is None
     monkeypatch.setenv(precompile.SERIAL_ENV, "0")
-    monkeypatch.setattr(precompile, "cores", lambda: 1)
+    monkeypatch.setattr(second_core, "cores", lambda: 1)
     assert not precompile.usable()
-    monkeypatch.setattr(precompile, "cores", lambda: 2)
+    monkeypatch.setattr(second_core, "cores", lambda: 2)
     import multiprocessing
 
     monkeypatch.setattr(multiprocessing, "parent_process", lambda: object())
     assert not precompile.usable()
     monkeypatch.undo()
-    monkeypatch.setattr(precompile, "cores", lambda: 2)
+    monkeypatch.setattr(second_core, "cores", lambda: 2)
     with precompile.serial():  # a batch case
         assert not precompile.usable()
 

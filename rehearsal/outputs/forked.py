@@ -16,46 +16,26 @@ order, as before; the files are the same either way.
 """
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import signal
 from collections.abc import Callable, Sequence
 
+from rehearsal import second_core
+
 #: Set to 1 to write every output in the rehearsing process (no helper process).
 SERIAL_ENV = "REHEARSAL_SERIAL_OUTPUTS"
 
 
-def cores() -> int:
-    """The cores this process may run on."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):
-        return os.cpu_count() or 1
-
-
-@contextlib.contextmanager
 def serial():
     """Within this block every output is written in this process (a batch case: the
     batch's workers, local or Ray, already fill the cores, and a Ray worker must not fork)."""
-    before = os.environ.get(SERIAL_ENV)
-    os.environ[SERIAL_ENV] = "1"
-    try:
-        yield
-    finally:
-        if before is None:
-            os.environ.pop(SERIAL_ENV, None)
-        else:
-            os.environ[SERIAL_ENV] = before
+    return second_core.serial(SERIAL_ENV)
 
 
 def usable() -> bool:
     """Whether a forked helper may write outputs here (see the module docstring)."""
-    if os.environ.get(SERIAL_ENV, "").strip() not in ("", "0") or not hasattr(os, "fork") or cores() < 2:
-        return False
-    import multiprocessing
-
-    return multiprocessing.parent_process() is None
+    return second_core.may_fork(SERIAL_ENV)
 
 
 class Helper:

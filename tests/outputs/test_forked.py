@@ -8,7 +8,7 @@ import time
 
 import pytest
 
-from rehearsal import Terrain, rehearse
+from rehearsal import Terrain, rehearse, second_core
 from rehearsal.outputs import forked, writer
 from rehearsal.outputs.writer import OUTPUT_NAMES, write_outputs
 
@@ -112,15 +112,15 @@ def test_interrupted_helper_answers_with_what_it_finished(tmp_path):
 
 def test_usable_only_with_fork_two_cores_and_not_turned_off(monkeypatch):
     monkeypatch.delenv(forked.SERIAL_ENV, raising=False)
-    monkeypatch.setattr(forked, "cores", lambda: 2)
+    monkeypatch.setattr(second_core, "cores", lambda: 2)
     assert forked.usable()
     monkeypatch.setenv(forked.SERIAL_ENV, "1")
     assert not forked.usable()
     monkeypatch.setenv(forked.SERIAL_ENV, "0")
     assert forked.usable()
-    monkeypatch.setattr(forked, "cores", lambda: 1)
+    monkeypatch.setattr(second_core, "cores", lambda: 1)
     assert not forked.usable()
-    monkeypatch.setattr(forked, "cores", lambda: 2)
+    monkeypatch.setattr(second_core, "cores", lambda: 2)
     monkeypatch.delattr(os, "fork")
     assert not forked.usable()
 
@@ -169,7 +169,7 @@ def test_a_batch_case_writes_its_outputs_in_its_own_process(monkeypatch):
     from rehearsal.batch.manifest import Case
 
     monkeypatch.delenv(forked.SERIAL_ENV, raising=False)
-    monkeypatch.setattr(forked, "cores", lambda: 2)
+    monkeypatch.setattr(second_core, "cores", lambda: 2)
     seen = []
 
     def fake_rehearse(*args, **kwargs):
