@@ -148,6 +148,14 @@ def _gate(parts, bits, anc_ptr, anc, bodies, body_ptr, body_geoms, blocks, grid,
         ct[g] = bits[k, i]
         ca[g] = bits[k + 1, i]
         is_on[i] = on
+    _body_bits(bodies, body_ptr, body_geoms, ct, ca, body_ct, body_ca)
+    return late
+
+
+@njit(cache=True)
+def _body_bits(bodies, body_ptr, body_geoms, ct, ca, body_ct, body_ca):
+    """Each of ``bodies``' contype and conaffinity: the union of its geoms' (``body_geoms``
+    from ``body_ptr[k]`` to ``body_ptr[k + 1]``), as MuJoCo's compiler makes them."""
     for k in range(bodies.shape[0]):
         bc = 0
         ba = 0
@@ -156,7 +164,6 @@ def _gate(parts, bits, anc_ptr, anc, bodies, body_ptr, body_geoms, blocks, grid,
             ba |= ca[body_geoms[a]]
         body_ct[bodies[k]] = bc
         body_ca[bodies[k]] = ba
-    return late
 
 
 class TerrainGate:
@@ -308,10 +315,7 @@ class TerrainGate:
         """Every part's terrain pair on (a state set from outside: no bound to go by)."""
         self._ct[self.parts] = self.bits[0]
         self._ca[self.parts] = self.bits[1]
-        for k, b in enumerate(self.bodies):
-            g = self.body_geoms[self.body_ptr[k]:self.body_ptr[k + 1]]
-            self._body_ct[b] = np.bitwise_or.reduce(self._ct[g])
-            self._body_ca[b] = np.bitwise_or.reduce(self._ca[g])
+        _body_bits(self.bodies, self.body_ptr, self.body_geoms, self._ct, self._ca, self._body_ct, self._body_ca)
         self.is_on[:] = True
 
     @property
