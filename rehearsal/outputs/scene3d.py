@@ -494,14 +494,15 @@ def rehearsed_qpos(m: mujoco.MjModel, states: Sequence) -> np.ndarray:
 
 def _moving_bodies(m: mujoco.MjModel, bodies, qpos: np.ndarray) -> np.ndarray:
     """Per body (ids ``bodies``): whether any of its own joints' coordinates changes over
-    the samples' ``qpos`` (n, nq); a body with none moves with its parent, rigidly."""
-    width = {int(mujoco.mjtJoint.mjJNT_FREE): 7, int(mujoco.mjtJoint.mjJNT_BALL): 4}
+    the samples' ``qpos`` (n, nq); a body with none moves with its parent, rigidly. (A
+    body's joints are consecutive, and so are their coordinates: from its first joint's
+    address to the next body's first.)"""
     changes = (qpos != qpos[:1]).any(axis=0)
+    start = np.append(m.jnt_qposadr, m.nq)  # each joint's first coordinate, then the end
     moving = np.zeros(len(bodies), bool)
     for k, b in enumerate(bodies):
-        for j in range(int(m.body_jntadr[b]), int(m.body_jntadr[b]) + int(m.body_jntnum[b])):
-            adr = int(m.jnt_qposadr[j])
-            moving[k] |= bool(changes[adr:adr + width.get(int(m.jnt_type[j]), 1)].any())
+        j, nj = int(m.body_jntadr[b]), int(m.body_jntnum[b])
+        moving[k] = nj > 0 and bool(changes[start[j]:start[j + nj]].any())
     return moving
 
 
