@@ -261,6 +261,10 @@ class Helper:
 
 #: The helper :func:`start` started last in this process.
 _helper: Helper | None = None
+#: The kernel sets found whole in numba's cache by this process: a cache does not lose
+#: entries under a run, so a later rehearsal in the process (a script calling rehearse in a
+#: loop) does not read the index files again (~4 ms a call).
+_cached_whole: set[tuple] = set()
 
 
 def helping() -> bool:
@@ -275,10 +279,11 @@ def start(kernels=KERNELS) -> Helper | None:
     run as it would be without a helper."""
     global _helper
     try:
-        if not usable() or helping():
+        if not usable() or helping() or tuple(kernels) in _cached_whole:
             return None
         todo = missing(kernels)
         if not todo:
+            _cached_whole.add(tuple(kernels))
             return None
         install_cache_lock()
         _helper = Helper(todo)

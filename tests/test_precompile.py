@@ -222,3 +222,22 @@ def test_a_quick_sim_rehearsal_starts_the_helper_before_it_settles(monkeypatch):
     monkeypatch.setattr(settle_module, "settle", lambda *a, **k: (calls.append("settle"), real(*a, **k))[1])
     rehearse("START x=0 y=0 heading=0\nDRIVE distance=0.5\n", "plane:slope=0,aspect=0,size=10", progress=False)
     assert calls[0] == "start" and calls.count("start") == 1 and "settle" in calls
+
+
+def test_a_cache_found_whole_is_not_read_again_in_the_process(monkeypatch):
+    """Once the cache holds every kernel, a later start() in the process (a script calling
+    rehearse in a loop) returns None without reading the index files again; a cache found
+    lacking one is read again at the next start()."""
+    monkeypatch.setattr(precompile, "usable", lambda: True)
+    monkeypatch.setattr(precompile, "_cached_whole", set())
+    reads = []
+    monkeypatch.setattr(precompile, "missing", lambda kernels=precompile.KERNELS: reads.append(1) or [])
+    assert precompile.start(CHEAP) is None and precompile.start(CHEAP) is None
+    assert len(reads) == 1
+    started = []
+    monkeypatch.setattr(precompile, "missing", lambda kernels=precompile.KERNELS: reads.append(1) or list(kernels))
+    monkeypatch.setattr(precompile, "Helper", lambda todo: started.append(todo) or None)
+    monkeypatch.setattr(precompile, "install_cache_lock", lambda: None)
+    precompile.start(precompile.KERNELS)
+    precompile.start(precompile.KERNELS)
+    assert len(reads) == 3 and started == [list(precompile.KERNELS)] * 2
