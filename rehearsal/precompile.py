@@ -129,10 +129,26 @@ def _cached(dispatcher, sig) -> bool:
     return key in cache_file._load_index()
 
 
+#: Kernels of :data:`KERNELS` a run compiles only inside the tree of their caller: needed
+#: only while the cache lacks that caller (a cached settle kernel holds them already).
+WITHIN = {
+    ("rehearsal.kinematics.settle", "_lp"): ("rehearsal.kinematics.settle", "_settle_path_kernel"),
+    ("rehearsal.kinematics.settle", "_finish"): ("rehearsal.kinematics.settle", "_settle_path_kernel"),
+}
+
+
+def _cached_any(dispatcher) -> bool:
+    """Whether numba's cache holds ``dispatcher`` for its current source, any signature."""
+    cache_file = getattr(dispatcher._cache, "_cache_file", None)
+    return cache_file is None or bool(cache_file._load_index())
+
+
 def missing(kernels=KERNELS) -> list[tuple[str, str]]:
-    """Those of ``kernels`` that numba's cache does not hold for the signature a run uses."""
+    """Those of ``kernels`` that numba's cache does not hold for the signature a run uses
+    (and, of those :data:`WITHIN` a caller, only while the caller is not cached)."""
     sigs = signatures()
-    return [k for k in kernels if not _cached(_dispatcher(*k), sigs[k])]
+    callers = {c: _cached_any(_dispatcher(*c)) for c in {WITHIN[k] for k in kernels if k in WITHIN}}
+    return [k for k in kernels if not (k in WITHIN and callers[WITHIN[k]]) and not _cached(_dispatcher(*k), sigs[k])]
 
 
 def serial():

@@ -241,3 +241,18 @@ def test_a_cache_found_whole_is_not_read_again_in_the_process(monkeypatch):
     precompile.start(precompile.KERNELS)
     precompile.start(precompile.KERNELS)
     assert len(reads) == 3 and started == [list(precompile.KERNELS)] * 2
+
+
+def test_pieces_of_a_cached_caller_are_not_missing(monkeypatch):
+    """A kernel compiled only inside its caller's tree (WITHIN) is missing only while the
+    caller is not cached: a cached settle kernel holds its LP step and final pose, and a
+    helper compiling them would do work no run loads."""
+    assert set(precompile.WITHIN) <= set(precompile.KERNELS)
+    monkeypatch.setattr(precompile, "_cached", lambda dispatcher, sig: False)  # nothing cached by signature
+    for caller_cached in (True, False):
+        monkeypatch.setattr(precompile, "_cached_any", lambda dispatcher, c=caller_cached: c)
+        got = precompile.missing()
+        pieces = [k for k in got if k in precompile.WITHIN]
+        assert pieces == ([] if caller_cached else [k for k in precompile.KERNELS if k in precompile.WITHIN])
+        assert [k for k in got if k not in precompile.WITHIN] == [k for k in precompile.KERNELS
+                                                                  if k not in precompile.WITHIN]
