@@ -318,6 +318,20 @@ def next_waypoint_primitive(pose, target, tolerance: float, *, step: float | Non
 
 # --- IMU and odometry -------------------------------------------------------------------
 
+def _floats(values) -> list:
+    """Python floats of a reading (a numpy array, every update: one tolist())."""
+    return values.tolist() if isinstance(values, np.ndarray) else [float(v) for v in values]
+
+
+def _plus(a, b) -> tuple[float, float, float]:
+    return a[0] + b[0], a[1] + b[1], a[2] + b[2]
+
+
+def _wrap(a: float) -> float:
+    """frames.wrap_angle of one Python float, as a Python float."""
+    return -((-a + math.pi) % (2.0 * math.pi) - math.pi)
+
+
 def imu_attitude(quat) -> tuple[float, float, float]:
     """(heading, pitch, roll) from the IMU quaternion: the MuJoCo world orientation of a
     site whose axes are the MER rover frame's (``rover_frame``).
@@ -361,10 +375,16 @@ class OdometryEstimator:
         self.steer_sign = np.where(np.asarray(geometry.steer_axes)[:, 2] >= 0.0, 1.0, -1.0)
         #: each wheel's lever about C turned by 90 deg (directions' g = lever . f): fixed
         self._lever = (self.wheel_xy - self.center) @ _J.T
+        # the update's per-wheel constants as Python numbers: it runs every update on six
+        # wheels, where each numpy call costs more than the arithmetic it does
+        self._lever_rows = [tuple(row) for row in self._lever.tolist()]
+        self._corner_sign = [(i, float(sign)) for i, sign in zip(_CORNER_INDEX, self.steer_sign.tolist())]
+        self._axle_center = tuple(self.axle_center.tolist())
         self._prev: SensorReadings | None = None
-        self._axle = np.zeros(3)  # site-frame position of C at axle height
-        self._R = np.eye(3)  # the estimate's attitude, R_site_rover
-        self._R_axle = self.axle_center.copy()  # _R @ axle_center, kept with _R (the estimate reads it)
+        # site-frame position of C at axle height, and the estimate's attitude R_site_rover
+        # times C's place in the rover frame (the estimate is their difference): 3 floats each
+        self._axle = (0.0, 0.0, 0.0)
+        self._R_axle = self._axle_center
         self._heading_offset = 0.0
         self._attitude = (0.0, 0.0, 0.0)
         self.last = OdometryIncrement()
@@ -388,7 +408,7 @@ class OdometryEstimator:
         self._attitude = (h, p, r)
         self._heading_offset = float(frames.wrap_angle(float(heading) - h))
         self._set_rotation()
-        self._axle = np.asarray(position, float).reshape(3) + self._R_axle
+        self._axle = _plus(np.asarray(position, float).reshape(3).tolist(), self._R_axle)
         self.last = OdometryIncrement()
 
     def update(self, readings: SensorReadings) -> OdometryIncrement:
@@ -397,46 +417,70 @@ class OdometryEstimator:
         prev, self._prev = self._prev, readings
         h0, p0, _ = self._attitude
         h1, p1, _ = self._attitude = imu_attitude(readings.imu_quat)
-        dpsi = float(frames.wrap_angle(h1 - h0))
-        rolled = self.radius * (np.asarray(readings.wheel, float) - np.asarray(prev.wheel, float))
-        f, g = self.directions(0.5 * (np.asarray(readings.steer, float) + np.asarray(prev.steer, float)))
-        fx = f[:, 0]
-        a11 = fx @ fx
-        da = float(fx @ (rolled - dpsi * g) / a11)
+        dpsi = _wrap(h1 - h0)
+        # per wheel, in Python numbers: the rolled arc R_w dtheta, the rolling direction's x
+        # component fx and the rotation coefficient g (directions(), at the mean steering)
+        radius = self.radius
+        rolled = [radius * (a - b) for a, b in zip(_floats(readings.wheel), _floats(prev.wheel))]
+        fx, g = self._rolling([0.5 * (a + b) for a, b in zip(_floats(readings.steer), _floats(prev.steer))])
+        a11 = a12 = a22 = fr = gr = b = 0.0
+        for f_i, g_i, r_i in zip(fx, g, rolled):
+            a11 += f_i * f_i
+            a12 += f_i * g_i
+            a22 += g_i * g_i
+            fr += f_i * r_i
+            gr += g_i * r_i
+            b += f_i * (r_i - dpsi * g_i)
+        da = b / a11
         # the wheels alone (no IMU): least squares for (da, dpsi) together, for turn slip
-        a12, a22 = fx @ g, g @ g
         det = a11 * a22 - a12 * a12
-        dpsi_wheels = float((a11 * (g @ rolled) - a12 * (fx @ rolled)) / det) if det > 1e-12 else 0.0
-        origin0 = self._axle - self._R_axle
+        dpsi_wheels = (a11 * gr - a12 * fr) / det if det > 1e-12 else 0.0
+        (cx, cy, cz), (rx0, ry0, rz0) = self._axle, self._R_axle
         # the mid-update attitude's x axis, the first column of frames.rotation_from_euler:
         # (cos h cos p, sin h cos p, -sin p)
         hm, pm = h0 + 0.5 * dpsi + self._heading_offset, 0.5 * (p0 + p1)
         cp = math.cos(pm)
-        x_axis = np.array([math.cos(hm) * cp, math.sin(hm) * cp, -math.sin(pm)])
-        self._axle = self._axle + x_axis * da
+        ex, ey, ez = math.cos(hm) * cp, math.sin(hm) * cp, -math.sin(pm)
+        self._axle = (cx + ex * da, cy + ey * da, cz + ez * da)
         self._set_rotation()
-        origin1 = self._axle - self._R_axle
-        self.last = OdometryIncrement(da, dpsi, dpsi_wheels, float(readings.t - prev.t),
-                                      float((origin1 - origin0) @ x_axis))
+        rx1, ry1, rz1 = self._R_axle
+        # the origin (C less R c) moves by da e_x less the change of R c
+        moved = ((ex * da - (rx1 - rx0)) * ex + (ey * da - (ry1 - ry0)) * ey + (ez * da - (rz1 - rz0)) * ez)
+        self.last = OdometryIncrement(da, dpsi, dpsi_wheels, float(readings.t - prev.t), moved)
         if readings.visual_pose is not None:
             self.before_fix = self.estimate  # what the slip check compares the fix with
             self.correct(readings.visual_pose)
         return self.last
 
+    def _rolling(self, steer: list) -> tuple[list, list]:
+        """:meth:`directions`' fx and g for the corner steering ``steer`` (lf, rf, lr, rr),
+        as lists: a middle wheel rolls along x (fx 1, g its lever's x)."""
+        fx = [1.0] * 6
+        g = [row[0] for row in self._lever_rows]
+        for (i, sign), angle in zip(self._corner_sign, steer):
+            c, s = math.cos(sign * angle), math.sin(sign * angle)
+            lx, ly = self._lever_rows[i]
+            fx[i], g[i] = c, lx * c + ly * s
+        return fx, g
+
     def correct(self, fix: VisualPose) -> None:
         """A visual-odometry fix replaces the position and re-bases the heading."""
         self._heading_offset = float(frames.wrap_angle(float(fix.heading) - self._attitude[0]))
         self._set_rotation()
-        self._axle = np.asarray(fix.position, float).reshape(3) + self._R_axle
-
-    def _rotation(self) -> np.ndarray:
-        """R_site_rover of the estimate."""
-        h, p, r = self._attitude
-        return frames.rotation_from_euler(h + self._heading_offset, p, r)
+        self._axle = _plus(np.asarray(fix.position, float).reshape(3).tolist(), self._R_axle)
 
     def _set_rotation(self) -> None:
-        self._R = self._rotation()
-        self._R_axle = self._R @ self.axle_center
+        """``_R_axle``: R_site_rover of the estimate (Rz(h) Ry(p) Rx(r), as
+        frames.rotation_from_euler) times C's place in the rover frame, written out."""
+        h, p, r = self._attitude
+        h += self._heading_offset
+        ch, sh, cp, sp, cr, sr = math.cos(h), math.sin(h), math.cos(p), math.sin(p), math.cos(r), math.sin(r)
+        x, y, z = self._axle_center
+        # the rows of Rz Ry Rx applied to (x, y, z); Ry Rx (x, y, z) first
+        u = cp * x + sp * (sr * y + cr * z)
+        v = cr * y - sr * z
+        w = -sp * x + cp * (sr * y + cr * z)
+        self._R_axle = (ch * u - sh * v, sh * u + ch * v, w)
 
     @property
     def pitch_roll(self) -> tuple[float, float]:
@@ -447,7 +491,8 @@ class OdometryEstimator:
     def estimate(self) -> PoseEstimate:
         """The rover-frame origin: C (at axle height) less the attitude times its lever."""
         h, p, r = self._attitude
-        position = self._axle - self._R_axle
+        (cx, cy, cz), (rx, ry, rz) = self._axle, self._R_axle
+        position = np.array([cx - rx, cy - ry, cz - rz])
         return PoseEstimate(position, float(frames.wrap_angle(h + self._heading_offset)), p, r)
 
 
@@ -807,7 +852,8 @@ class MobilityExecutive:
         if p.wheel_integral_gain > 0.0:
             lim = p.wheel_integral_limit
             ei = e if along is None else along * float(along @ e) / float(along @ along)
-            self._wheel_integral = np.clip(self._wheel_integral + p.wheel_integral_gain * dt * ei, -lim, lim)
+            # np.clip, without its dispatch (~4 us of an update)
+            self._wheel_integral = np.minimum(np.maximum(self._wheel_integral + p.wheel_integral_gain * dt * ei, -lim), lim)
         return p.wheel_position_gain * e + self._wheel_integral
 
     def _run_phase(self, phase, r: SensorReadings):

@@ -99,11 +99,10 @@ class ArmServos:
     def contact(self, data: mujoco.MjData) -> bool:
         """The contact switch: a turret geom touching a non-arm geom with a normal
         force above ``contact_force``."""
-        for i in range(data.ncon):
-            c = data.contact[i]
-            g1, g2 = int(c.geom1), int(c.geom2)
-            if (g1 in self.turret_geoms and g2 not in self.arm_geoms) or \
-                    (g2 in self.turret_geoms and g1 not in self.arm_geoms):
+        turret, arm = self.turret_geoms, self.arm_geoms
+        # the geom pairs as one list (every update: a contact's struct view costs more than the test)
+        for i, (g1, g2) in enumerate(data.contact.geom.tolist()):
+            if (g1 in turret and g2 not in arm) or (g2 in turret and g1 not in arm):
                 mujoco.mj_contactForce(self.m, data, i, self._force)
                 if self._force[0] > self.contact_force:
                     return True
@@ -243,6 +242,7 @@ class ArmCommandHandler:
         t0 = float(d.time)
         limit = ctrl.planned_duration + OVERRUN
         pending = [first]
+        phase = command.name.lower()
 
         def step(readings: fsw_mobility.SensorReadings) -> fsw_mobility.ActuatorCommands:
             out = pending.pop() if pending else ctrl.step(servos.sensors(d))
@@ -252,11 +252,10 @@ class ArmCommandHandler:
             self.last = out
             servos.hold(d)
             held = sim.executive.hold(readings)  # wheels and steering held while the arm works
-            names = C.IDD_JOINTS
-            q = np.clip(out.q_target, servos.ctrlrange[:, 0], servos.ctrlrange[:, 1])
-            return replace(held, status=_STATUS[out.status], reason=out.reason, phase=command.name.lower(),
-                           hold=True, vo_request=False, next_update=readings.t + ctrl.params.control_dt,
-                           ctrl={n: float(v) for n, v in zip(names, q)})
+            q = np.minimum(np.maximum(out.q_target, servos.ctrlrange[:, 0]), servos.ctrlrange[:, 1])  # np.clip
+            return fsw_mobility.ActuatorCommands(held.steer, held.wheel_rates, _STATUS[out.status], out.reason,
+                                                 phase, True, False, readings.t + ctrl.params.control_dt,
+                                                 dict(zip(C.IDD_JOINTS, q.tolist())))
 
         outcome = sim.simulate(command, step)
         return self._augment(command, outcome)

@@ -274,6 +274,47 @@ def test_odometry_and_imu_conventions():
     assert np.allclose(odo.estimate.position[:2], [math.cos(0.5), math.sin(0.5)])
 
 
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(-0.6, 0.6), min_size=4, max_size=4), st.lists(st.floats(-0.6, 0.6), min_size=4, max_size=4),
+       st.lists(st.floats(-2.0, 2.0), min_size=6, max_size=6), st.tuples(*[st.floats(-0.5, 0.5)] * 5),
+       st.floats(-3.0, 3.0), st.floats(-1.0, 1.0))
+def test_odometry_update_is_the_documented_least_squares(steer0, steer1, dtheta, attitudes, heading, offset):
+    """The update (written out on Python numbers, every update of deep-sim) against the
+    module docstring's equations in numpy: da and the wheels' own dpsi by least squares
+    on the mean steering's directions, C moved along the mid-update x axis, the origin
+    C - R c with R = frames.rotation_from_euler."""
+    from rehearsal.model import frames
+
+    p0, r0, dh, p1, r1 = attitudes
+    odo = fsw.OdometryEstimator(GEO)
+    first = SensorReadings(0.0, np.array(steer0), np.zeros(6), fsw.imu_quat_from_attitude(heading, p0, r0),
+                           np.zeros(2), np.zeros(2))
+    odo.reset(first, np.array([1.0, -2.0, 0.3]), heading + offset)
+    before = odo.estimate
+    h1 = heading + dh
+    second = SensorReadings(0.125, np.array(steer1), np.array(dtheta), fsw.imu_quat_from_attitude(h1, p1, r1),
+                            np.zeros(2), np.zeros(2))
+    inc = odo.update(second)
+    # the reference: numpy on the same readings
+    f, g = odo.directions(0.5 * (np.array(steer0) + np.array(steer1)))
+    rolled = GEO.wheel_radius * np.array(dtheta)
+    dpsi = float(wrap_angle(dh))
+    da = float(f[:, 0] @ (rolled - dpsi * g) / (f[:, 0] @ f[:, 0]))
+    (_, dpsi_wheels), *_ = np.linalg.lstsq(np.column_stack([f[:, 0], g]), rolled, rcond=None)
+    c = odo.axle_center
+    R0 = frames.rotation_from_euler(heading + offset, p0, r0)
+    R1 = frames.rotation_from_euler(h1 + offset, p1, r1)
+    hm, pm = heading + offset + 0.5 * dpsi, 0.5 * (p0 + p1)
+    x_axis = np.array([math.cos(hm) * math.cos(pm), math.sin(hm) * math.cos(pm), -math.sin(pm)])
+    origin = before.position + R0 @ c + da * x_axis - R1 @ c
+    assert inc.forward == pytest.approx(da, abs=1e-12) and inc.heading == pytest.approx(dpsi, abs=1e-12)
+    assert inc.wheel_heading == pytest.approx(dpsi_wheels, abs=1e-9)
+    assert np.allclose(before.position, [1.0, -2.0, 0.3], atol=1e-12)
+    assert np.allclose(odo.estimate.position, origin, atol=1e-12)
+    assert inc.origin_forward == pytest.approx(float((origin - before.position) @ x_axis), abs=1e-12)
+    assert odo.estimate.heading == pytest.approx(float(wrap_angle(h1 + offset)), abs=1e-12)
+
+
 def replace_wheels(r, wheel, t):
     return SensorReadings(t, r.steer, wheel, r.imu_quat, r.rocker, r.bogie)
 
