@@ -365,7 +365,7 @@ def _off_map_alert(terrain: Terrain, seq: Sequence, cmd: Command | None, state, 
     OFF_MAP for the command (the wheel that left mid-drive) stands for it."""
     wheels = getattr(state, "wheel_centers", None)
     pts = np.asarray(wheels if wheels is not None else np.asarray(state.pose.position)[None], float)
-    inside = bool(np.all(np.asarray(terrain.contains(pts[:, 0], pts[:, 1]), bool)))
+    inside = terrain.contains_all(pts)
     was_off, off_map[mode] = off_map[mode], not inside
     if inside or was_off or any(a.code is Code.OFF_MAP for a in alerts):
         return None

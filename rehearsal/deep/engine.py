@@ -173,7 +173,6 @@ class DeepSim:
                  params: DeepSimParams | None = None, thresholds: AlertThresholds | None = None,
                  soil="rigid"):
         self.terrain = Terrain.load(terrain)
-        self._bounds = self.terrain.bounds
         self.rover = rover
         self.geometry = load_rover(rover)
         self.params = params or DEFAULT_DEEPSIM_PARAMS
@@ -426,11 +425,8 @@ class DeepSim:
         return self.visual_odometer.fix(pose.position, pose.heading)
 
     def _on_map(self, s: RoverState) -> bool:
-        """Every wheel centre of ``s`` on the terrain map, edges included (Terrain.contains,
-        on the bounds read once)."""
-        (x0, x1), (y0, y1) = self._bounds
-        wheels = s.wheel_centers if s.wheel_centers is not None else s.pose.position[None]
-        return all(x0 <= x <= x1 and y0 <= y <= y1 for x, y, _ in wheels.tolist())
+        """Every wheel centre of ``s`` on the terrain map, edges included."""
+        return self.terrain.contains_all(s.wheel_centers if s.wheel_centers is not None else s.pose.position[None])
 
     def _check(self) -> str | None:
         problem = self.physics.problem()

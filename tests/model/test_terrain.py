@@ -116,6 +116,20 @@ def test_off_map_clamps_to_edge_and_contains_says_so():
     assert math.isnan(T.elevation_at(np.nan, 0.0))
 
 
+def test_contains_all_is_contains_of_every_point():
+    """contains_all (Python numbers, deep-sim's per-update test) against contains."""
+    T = plane_terrain(0.3, 1.0, -2.0)  # x in [-1, 1], y in [-1.5, 1.5]
+    rng = np.random.default_rng(5)
+    edges = [-1.0, 1.0, -1.5, 1.5, np.nextafter(1.0, 2.0), np.nextafter(-1.5, -2.0), np.nan]
+    for _ in range(300):
+        pts = rng.uniform(-1.2, 1.2, (6, 3)) * [1.0, 1.5, 1.0]
+        for k in rng.integers(0, 6, rng.integers(0, 3)):
+            pts[k, rng.integers(0, 2)] = edges[rng.integers(len(edges))]
+        expected = bool(np.all(T.contains(pts[:, 0], pts[:, 1])))
+        assert T.contains_all(pts) is expected and T.contains_all(pts.tolist()) is expected
+    assert T.contains_all(np.zeros((0, 3)))
+
+
 # --- normals (site frame, z down) -------------------------------------------------------
 
 

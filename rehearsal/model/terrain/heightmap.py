@@ -441,6 +441,14 @@ class Terrain:
         inside = (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
         return bool(inside) if inside.ndim == 0 else inside
 
+    def contains_all(self, points) -> bool:
+        """Whether every point (rows x, y[, z]: a few wheel centres) lies on the map, edges
+        included: :meth:`contains` for a handful of points, on Python numbers (deep-sim asks
+        at every update, where numpy's per-call cost is most of the test)."""
+        (x0, x1), (y0, y1) = self.bounds
+        rows = points.tolist() if isinstance(points, np.ndarray) else points
+        return all(x0 <= p[0] <= x1 and y0 <= p[1] <= y1 for p in rows)
+
     def rock_stats(self, diameters) -> np.ndarray:
         """Measured cumulative fractional area of placed rocks with diameter >= each D,
         over the map area (compare with :func:`golombek_cfa`)."""
