@@ -106,6 +106,9 @@ def _child(jobs, attempt, files: dict, failures: dict, pipe: int) -> None:
     flushing of its buffered output)."""
     status = 0
     try:
+        # SIGINT raises KeyboardInterrupt here even where this process was started with it
+        # ignored (a background job of a shell without job control): stop() must work
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         names = [name for name, _ in jobs]
         try:
             for name, write in jobs:

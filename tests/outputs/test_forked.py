@@ -4,6 +4,7 @@ writes, a failure still recorded per output, nothing lost when the helper is."""
 from __future__ import annotations
 
 import os
+import signal
 import time
 
 import pytest
@@ -84,7 +85,19 @@ def test_no_fork_to_be_had_writes_everything_here(run, tmp_path, monkeypatch):
     assert not report.output_errors and len(report.files) == 5
 
 
-def test_interrupted_helper_answers_with_what_it_finished(tmp_path):
+@pytest.mark.parametrize("sigint_ignored", [False, True])
+def test_interrupted_helper_answers_with_what_it_finished(tmp_path, sigint_ignored):
+    """Also where this process ignores SIGINT (a background job of a shell without job
+    control), which the forked child would inherit."""
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if sigint_ignored else None
+    try:
+        _interrupt_a_helper(tmp_path)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
+
+
+def _interrupt_a_helper(tmp_path):
     files, failures = {}, {}
 
     def attempt(name, write):
