@@ -757,7 +757,7 @@ class MobilityExecutive:
         """One update: odometry, safety checks, the active phase; the servo commands."""
         inc = self.odometry.update(readings)
         if self._status is not Status.RUNNING:
-            return replace(self._hold(readings, "idle"), status=self._status, reason=self._reason)
+            return self._hold(readings, "idle", status=self._status, reason=self._reason)
         if readings.visual_pose is not None and self._slip_check(readings.visual_pose) is Reason.SLIP_LIMIT:
             self.vo_updates += 1  # the fix that measured it
             return self._finish(readings, Status.STOPPED, Reason.SLIP_LIMIT)
@@ -790,7 +790,7 @@ class MobilityExecutive:
         """Commands that hold the wheels and steering, with no command running (the
         odometry keeps integrating)."""
         self.odometry.update(readings)
-        return replace(self._hold(readings, "idle"), status=self._status, reason=self._reason)
+        return self._hold(readings, "idle", status=self._status, reason=self._reason)
 
     def _safety(self, r: SensorReadings) -> Reason | None:
         p = self.params
@@ -809,15 +809,15 @@ class MobilityExecutive:
         self._status, self._reason = status, reason
         self._plan.clear()
         self._rebase_hold(r.wheel)
-        out = self._hold(r, "idle")
-        return replace(out, status=status, reason=reason)
+        return self._hold(r, "idle", status=status, reason=reason)
 
-    def _hold(self, r: SensorReadings, phase: str, until: float | None = None, vo: bool = False) -> ActuatorCommands:
+    def _hold(self, r: SensorReadings, phase: str, until: float | None = None, vo: bool = False,
+              status: Status = Status.RUNNING, reason: Reason | None = None) -> ActuatorCommands:
         if self._hold_ref is None:
             self._rebase_hold(r.wheel)
         rates = self._servo(self._hold_ref, np.asarray(r.wheel, float), r.t)
         nxt = r.t + self.params.period if until is None else until
-        return ActuatorCommands(self._steer_cmd.copy(), rates, Status.RUNNING, None, phase, True, vo, nxt)
+        return ActuatorCommands(self._steer_cmd.copy(), rates, status, reason, phase, True, vo, nxt)
 
     def _rebase_hold(self, wheels) -> None:
         """Hold the wheels where they are now. Bumpless: the loop's standing error

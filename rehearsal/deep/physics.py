@@ -57,9 +57,9 @@ def _count_wheel_contacts(geom, ncon, is_ground, wheel_of_geom, out):
 
 
 def _gather(*groups) -> tuple[np.ndarray, tuple]:
-    """The index arrays ``groups`` end to end, and each one's (start, stop) in the result."""
-    ends = np.cumsum([len(g) for g in groups])
-    return np.concatenate(groups), tuple(zip((0, *ends[:-1].tolist()), ends.tolist()))
+    """The index arrays ``groups`` end to end, and each one's slice of the result."""
+    ends = np.cumsum([len(g) for g in groups]).tolist()
+    return np.concatenate(groups), tuple(slice(a, b) for a, b in zip((0, *ends[:-1]), ends))
 
 
 class RoverPhysics:
@@ -118,11 +118,12 @@ class RoverPhysics:
         self.a_heads = np.array([oid(A, n) for n in (*C.IDD_JOINTS, *C.PMA_JOINTS, *C.HGA_JOINTS)])
         self.q_heads = np.r_[self.q_idd, self.q_pma, self.q_hga]
         # one gather of qpos for what a sample or a reading holds, split into views of the copy
-        self._q_state, self._state_parts = _gather(self.q_steer, self.q_idd, self.q_pma, self.q_hga)
-        self._q_read, self._read_parts = _gather(self.q_steer, self.q_drive, self.q_rocker, self.q_bogie)
+        self._q_state, self._state_slices = _gather(self.q_steer, self.q_idd, self.q_pma, self.q_hga)
+        self._q_read, self._read_slices = _gather(self.q_steer, self.q_drive, self.q_rocker, self.q_bogie)
         self.v_drive = np.array([model.jnt_dofadr[oid(J, n)] for n in C.DRIVE_JOINTS])
         sid = oid(mujoco.mjtObj.mjOBJ_SENSOR, C.IMU_QUAT_SENSOR)
         self.s_quat = int(model.sensor_adr[sid])
+        self._quat_slice = slice(self.s_quat, self.s_quat + 4)
         sid = oid(mujoco.mjtObj.mjOBJ_SENSOR, C.IMU_GYRO_SENSOR)
         self.s_gyro = int(model.sensor_adr[sid])
         self._actuator_ids: dict[str, int] = {}
@@ -159,11 +160,9 @@ class RoverPhysics:
     def readings(self, visual_pose: fsw.VisualPose | None = None) -> fsw.SensorReadings:
         """What the flight software reads (call after the forward pass: ``mj_step1``)."""
         q = self._qpos[self._q_read]  # a copy: the readings own it
-        steer, wheel, rocker, bogie = (q[a:b] for a, b in self._read_parts)
-        s = self.s_quat
-        return fsw.SensorReadings(t=float(self.data.time), steer=steer, wheel=wheel,
-                                  imu_quat=self._sensordata[s:s + 4].copy(), rocker=rocker, bogie=bogie,
-                                  visual_pose=visual_pose)
+        steer, wheel, rocker, bogie = self._read_slices
+        return fsw.SensorReadings(float(self.data.time), q[steer], q[wheel], self._sensordata[self._quat_slice].copy(),
+                                  q[rocker], q[bogie], visual_pose)
 
     def pose(self) -> Pose:
         """The true pose: the ``rover_frame`` site (at the body origin) with the body's axes
@@ -217,10 +216,9 @@ class RoverPhysics:
 
     def state(self, t: float, command_index: int) -> RoverState:
         q = self._qpos[self._q_state]  # indexing with an index array copies: the state owns its arrays
-        steer, idd, pma, hga = (q[a:b] for a, b in self._state_parts)
-        return RoverState(t=float(t), pose=self.pose(), command_index=int(command_index),
-                          steer=steer, idd=idd, pma=pma, hga=hga,
-                          wheel_centers=self.wheel_centers(), in_contact=self.wheel_contacts())
+        steer, idd, pma, hga = self._state_slices
+        return RoverState(float(t), self.pose(), int(command_index), q[steer], q[idd], q[pma], q[hga],
+                          self.wheel_centers(), self.wheel_contacts())
 
     # -- commands --
 
