@@ -1,5 +1,5 @@
 import sys
 
-from rehearsal.cli import main
+from rehearsal.cli import entry
 
-sys.exit(main())
+sys.exit(entry())

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
 import sys
 from pathlib import Path
 
@@ -393,5 +394,19 @@ def main(argv=None) -> int:
         return 130
 
 
+def entry() -> int:
+    """The ``rehearse`` command (the console script; ``python -m rehearsal``): :func:`main`
+    in a process that ends when it returns. What is still alive then is freed by the exit
+    itself, so it is first moved out of the garbage collector's reach (``gc.freeze``): the
+    interpreter's finalisation would otherwise collect over every object of numpy, numba,
+    MuJoCo, matplotlib and the run's states again, 0.4 s of a 4 s quick-sim run
+    (``scripts/bench_cli.py``). :func:`main`, which scripts and tests call in processes
+    that go on, leaves the collector as it was."""
+    try:
+        return main()
+    finally:
+        gc.freeze()
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    sys.exit(entry())

@@ -246,3 +246,25 @@ def test_the_notice_gives_the_shorter_estimate_while_the_compile_helper_runs(cap
             njit(lambda x: x + 1)(1)  # a new function: a compile
         assert f"(about {about} s)" in capsys.readouterr().err
     assert cli.FIRST_RUN_COMPILE_HELPED_S < cli.FIRST_RUN_COMPILE_S
+
+
+def test_the_console_script_is_main_then_freezes_the_collector(seq, monkeypatch):
+    """``rehearse`` (cli.entry): main's exit status, and what is alive at the end moved out
+    of the garbage collector's reach (the exit frees it), for main's success and failure."""
+    import gc
+
+    from rehearsal.cli import entry
+
+    good, bad = str(seq("DRIVE distance=1\n")), str(seq("DRIVE distance=oops\n", "bad.seq"))
+    try:
+        for path, status in ((good, 0), (bad, 2)):
+            gc.unfreeze()
+            monkeypatch.setattr(sys, "argv", ["rehearse", "check", path])
+            assert gc.get_freeze_count() == 0
+            assert entry() == status == main(["check", path])
+            assert gc.get_freeze_count() > 0
+    finally:
+        gc.unfreeze()
+    # the installed command runs it
+    text = subprocess.run([sys.executable, "-m", "rehearsal", "check", good], capture_output=True, text=True, check=False)
+    assert text.returncode == 0 and "1 commands" in text.stdout
