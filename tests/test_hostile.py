@@ -334,9 +334,11 @@ def test_sigint_writes_an_interrupted_report_and_exits_130(tmp_path):
     s = tmp_path / "long.seq"
     s.write_text("DRIVE distance=2\nDRIVE distance=-2\n" * 2000)
     out = tmp_path / "o"
+    # the child takes SIGINT as a terminal's Ctrl-C, also where this test runs with SIGINT
+    # ignored (a background job of a shell without job control), which it would inherit
     p = subprocess.Popen([sys.executable, "-m", "rehearsal", "run", str(s), "--terrain", "plane:size=10",
                           "--out", str(out), "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         text=True, cwd=ROOT)
+                         text=True, cwd=ROOT, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 240
     while not out.exists() and time.monotonic() < deadline and p.poll() is None:
         time.sleep(0.2)  # the folder appears once parsing and the terrain are done
