@@ -102,7 +102,6 @@ from rehearsal.model.rover import RoverGeometry, load_rover
 _CORNER_INDEX = tuple(C.WHEELS.index(w) for w in C.CORNER_WHEELS)
 _MIDDLE_INDEX = (C.WHEELS.index("lm"), C.WHEELS.index("rm"))
 _J = np.array([[0.0, -1.0], [1.0, 0.0]])
-_CORNER_ROWS = np.array(_CORNER_INDEX)
 
 #: Default GOTO_WAYPOINT step between position re-checks, m (the command's ``step=``
 #: overrides it). ESTIMATE: MER's autonomous driving looked again every ~0.3 to 0.5 m
@@ -327,10 +326,6 @@ def _plus(a, b) -> tuple[float, float, float]:
     return a[0] + b[0], a[1] + b[1], a[2] + b[2]
 
 
-def _wrap(a: float) -> float:
-    """frames.wrap_angle of one Python float, as a Python float."""
-    return -((-a + math.pi) % (2.0 * math.pi) - math.pi)
-
 
 def imu_attitude(quat) -> tuple[float, float, float]:
     """(heading, pitch, roll) from the IMU quaternion: the MuJoCo world orientation of a
@@ -373,11 +368,10 @@ class OdometryEstimator:
         self.axle_center = np.asarray(geometry.wheel_centers, float)[list(_MIDDLE_INDEX)].mean(axis=0)
         self.wheel_xy = np.asarray(geometry.wheel_centers, float)[:, :2]
         self.steer_sign = np.where(np.asarray(geometry.steer_axes)[:, 2] >= 0.0, 1.0, -1.0)
-        #: each wheel's lever about C turned by 90 deg (directions' g = lever . f): fixed
-        self._lever = (self.wheel_xy - self.center) @ _J.T
-        # the update's per-wheel constants as Python numbers: it runs every update on six
+        # each wheel's lever about C turned by 90 deg (g = lever . f), fixed, and the corner
+        # wheels' steering signs, as Python numbers: the update runs every update on six
         # wheels, where each numpy call costs more than the arithmetic it does
-        self._lever_rows = [tuple(row) for row in self._lever.tolist()]
+        self._lever_rows = [tuple(row) for row in ((self.wheel_xy - self.center) @ _J.T).tolist()]
         self._corner_sign = [(i, float(sign)) for i, sign in zip(_CORNER_INDEX, self.steer_sign.tolist())]
         self._axle_center = tuple(self.axle_center.tolist())
         self._prev: SensorReadings | None = None
@@ -391,15 +385,10 @@ class OdometryEstimator:
         self.before_fix: PoseEstimate | None = None  # the estimate just before the last VO fix
 
     def directions(self, steer) -> tuple[np.ndarray, np.ndarray]:
-        """Rolling directions f (6, 2) and rotation coefficients g (6,) for the steering."""
-        delta = np.zeros(6)
-        delta[_CORNER_ROWS] = self.steer_sign * np.asarray(steer, float)
-        f = np.empty((6, 2))
-        f[:, 0] = np.cos(delta)
-        f[:, 1] = np.sin(delta)
-        lever = self._lever
-        g = lever[:, 0] * f[:, 0] + lever[:, 1] * f[:, 1]  # row-wise lever . f
-        return f, g
+        """Rolling directions f (6, 2) and rotation coefficients g (6,) for the corner
+        steering ``steer`` (lf, rf, lr, rr)."""
+        fx, fy, g = self._rolling(_floats(np.asarray(steer, float)))
+        return np.column_stack([fx, fy]), np.array(g)
 
     def reset(self, readings: SensorReadings, position, heading: float) -> None:
         """Start dead reckoning at a known pose (ground localisation at the start)."""
@@ -417,12 +406,12 @@ class OdometryEstimator:
         prev, self._prev = self._prev, readings
         h0, p0, _ = self._attitude
         h1, p1, _ = self._attitude = imu_attitude(readings.imu_quat)
-        dpsi = _wrap(h1 - h0)
+        dpsi = float(frames.wrap_angle(h1 - h0))
         # per wheel, in Python numbers: the rolled arc R_w dtheta, the rolling direction's x
         # component fx and the rotation coefficient g (directions(), at the mean steering)
         radius = self.radius
         rolled = [radius * (a - b) for a, b in zip(_floats(readings.wheel), _floats(prev.wheel))]
-        fx, g = self._rolling([0.5 * (a + b) for a, b in zip(_floats(readings.steer), _floats(prev.steer))])
+        fx, _, g = self._rolling([0.5 * (a + b) for a, b in zip(_floats(readings.steer), _floats(prev.steer))])
         a11 = a12 = a22 = fr = gr = b = 0.0
         for f_i, g_i, r_i in zip(fx, g, rolled):
             a11 += f_i * f_i
@@ -452,16 +441,17 @@ class OdometryEstimator:
             self.correct(readings.visual_pose)
         return self.last
 
-    def _rolling(self, steer: list) -> tuple[list, list]:
-        """:meth:`directions`' fx and g for the corner steering ``steer`` (lf, rf, lr, rr),
-        as lists: a middle wheel rolls along x (fx 1, g its lever's x)."""
-        fx = [1.0] * 6
+    def _rolling(self, steer: list) -> tuple[list, list, list]:
+        """Each wheel's rolling direction (fx, fy) and rotation coefficient g = lever . f for
+        the corner steering ``steer`` (lf, rf, lr, rr), as lists of Python numbers (the
+        update's form; :meth:`directions` is the arrays): a middle wheel rolls along x."""
+        fx, fy = [1.0] * 6, [0.0] * 6
         g = [row[0] for row in self._lever_rows]
         for (i, sign), angle in zip(self._corner_sign, steer):
             c, s = math.cos(sign * angle), math.sin(sign * angle)
             lx, ly = self._lever_rows[i]
-            fx[i], g[i] = c, lx * c + ly * s
-        return fx, g
+            fx[i], fy[i], g[i] = c, s, lx * c + ly * s
+        return fx, fy, g
 
     def correct(self, fix: VisualPose) -> None:
         """A visual-odometry fix replaces the position and re-bases the heading."""

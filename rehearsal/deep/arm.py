@@ -111,9 +111,14 @@ class ArmServos:
     def sensors(self, data: mujoco.MjData) -> IddSensors:
         return IddSensors(float(data.time), self.q(data), self.contact(data))
 
+    def clipped(self, q_target) -> np.ndarray:
+        """Set-points clipped to the actuators' control range (``np.clip``, without its
+        dispatch: every update)."""
+        return np.minimum(np.maximum(q_target, self.ctrlrange[:, 0]), self.ctrlrange[:, 1])
+
     def command(self, data: mujoco.MjData, q_target) -> None:
         """Servo set-points (clipped to the actuators' control range)."""
-        data.ctrl[self.actuators] = np.clip(q_target, self.ctrlrange[:, 0], self.ctrlrange[:, 1])
+        data.ctrl[self.actuators] = self.clipped(q_target)
 
     def hold(self, data: mujoco.MjData) -> None:
         """Before each physics step: the gravity feed-forward (module docstring)."""
@@ -252,10 +257,9 @@ class ArmCommandHandler:
             self.last = out
             servos.hold(d)
             held = sim.executive.hold(readings)  # wheels and steering held while the arm works
-            q = np.minimum(np.maximum(out.q_target, servos.ctrlrange[:, 0]), servos.ctrlrange[:, 1])  # np.clip
             return fsw_mobility.ActuatorCommands(held.steer, held.wheel_rates, _STATUS[out.status], out.reason,
                                                  phase, True, False, readings.t + ctrl.params.control_dt,
-                                                 dict(zip(C.IDD_JOINTS, q.tolist())))
+                                                 dict(zip(C.IDD_JOINTS, servos.clipped(out.q_target).tolist())))
 
         outcome = sim.simulate(command, step)
         return self._augment(command, outcome)

@@ -295,8 +295,16 @@ def test_odometry_update_is_the_documented_least_squares(steer0, steer1, dtheta,
     second = SensorReadings(0.125, np.array(steer1), np.array(dtheta), fsw.imu_quat_from_attitude(h1, p1, r1),
                             np.zeros(2), np.zeros(2))
     inc = odo.update(second)
-    # the reference: numpy on the same readings
-    f, g = odo.directions(0.5 * (np.array(steer0) + np.array(steer1)))
+    # the reference: numpy on the same readings; the directions from the geometry: each corner
+    # wheel turned by its signed steering, g its lever about C turned by 90 deg, dotted with f
+    steer = 0.5 * (np.array(steer0) + np.array(steer1))
+    delta = np.zeros(6)
+    delta[list(fsw._CORNER_INDEX)] = odo.steer_sign * steer
+    f = np.column_stack([np.cos(delta), np.sin(delta)])
+    lever = (odo.wheel_xy - odo.center) @ np.array([[0.0, 1.0], [-1.0, 0.0]])
+    g = np.sum(lever * f, axis=1)
+    f_odo, g_odo = odo.directions(steer)
+    assert np.allclose(f_odo, f, atol=1e-15) and np.allclose(g_odo, g, atol=1e-15)
     rolled = GEO.wheel_radius * np.array(dtheta)
     dpsi = float(wrap_angle(dh))
     da = float(f[:, 0] @ (rolled - dpsi * g) / (f[:, 0] @ f[:, 0]))
