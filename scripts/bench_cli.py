@@ -12,6 +12,11 @@ which a busy machine disturbs less than the wall clock):
 - libraries: the libraries' imports alone (:data:`FLOOR_RUN`: Python, numpy, MuJoCo,
   numba, matplotlib's Figure and canvas), a floor under the quick figure that no code of
   this package can cut;
+- libraries_kernel: the same, then one call of a trivial kernel (:data:`TRIVIAL_KERNEL`,
+  ``a + b`` on two floats) that numba loads from its cache: numba builds its target
+  context (its typing and lowering registries, LLVM) on the first kernel a process loads,
+  whatever the kernel. A process that runs any cached kernel and draws a figure pays this
+  before any work of its own: the floor under every figure below;
 - help: ``rehearse --help``;
 - quick: ``rehearse run <bundled example> --out DIR`` (quick-sim, every output: report.json,
   telemetry.mcap, path.png, attitude.png);
@@ -46,6 +51,16 @@ from pathlib import Path
 #: numpy, MuJoCo, numba and matplotlib's Figure and Agg canvas, imported. (Numba's first
 #: kernel from its cache then builds numba's target context on top.)
 FLOOR_RUN = "import numpy, mujoco, numba, matplotlib.figure, matplotlib.backends.backend_agg"
+#: A module with the least kernel numba can cache, for the ``libraries_kernel`` floor.
+TRIVIAL_KERNEL = """from numba import njit
+
+
+@njit(cache=True)
+def add(a, b):
+    return a + b
+"""
+#: :data:`FLOOR_RUN`, then the trivial kernel called once (from numba's cache once it is filled).
+KERNEL_FLOOR_RUN = FLOOR_RUN + "; import trivial_kernel; trivial_kernel.add(1.0, 2.0)"
 
 
 def run(cmd, *, env=None, cwd=None, cpu=None) -> tuple[float, float]:
@@ -105,6 +120,12 @@ def main(argv=None) -> None:
         run([rehearse, "run", seq, "--out", work / "warm", "--quiet"], env=env, cpu=cpu)  # the cache is warm
         results["import_cli"] = measure([py, "-c", "import rehearsal.cli"], args.repeat, env=env, cpu=cpu)
         results["libraries"] = measure([py, "-c", FLOOR_RUN], args.repeat, env=env, cpu=cpu)
+        kernel_dir = work / "trivial"  # the module and its numba cache (beside it, in __pycache__)
+        kernel_dir.mkdir()
+        (kernel_dir / "trivial_kernel.py").write_text(TRIVIAL_KERNEL)
+        run([py, "-c", KERNEL_FLOOR_RUN], env=env, cwd=kernel_dir, cpu=cpu)  # compiles it into the cache
+        results["libraries_kernel"] = measure([py, "-c", KERNEL_FLOOR_RUN], args.repeat, env=env, cwd=kernel_dir,
+                                              cpu=cpu)
         results["help"] = measure([rehearse, "--help"], args.repeat, env=env, cpu=cpu)
         results["quick"] = measure([rehearse, "run", seq, "--out", work / "quick", "--quiet"], args.repeat,
                                    env=env, cpu=cpu)
@@ -132,7 +153,7 @@ def main(argv=None) -> None:
                        "unset_PYTHONDONTWRITEBYTECODE": bytecode_off},
            "sequence": seq, "results": results}
     for name, r in results.items():
-        print(f"{name:11s}: {r['wall_s_median']:7.2f} s wall, {r['cpu_s_median']:7.2f} s CPU "
+        print(f"{name:16s}: {r['wall_s_median']:7.2f} s wall, {r['cpu_s_median']:7.2f} s CPU "
               f"(median of {r['runs']})   {r['command']}")
     print(f"load average {load_before[0]:.1f} before, {out['machine']['load_after'][0]:.1f} after "
           f"({os.cpu_count()} cores; runs on {out['machine']['cores_used']})")
