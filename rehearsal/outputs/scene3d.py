@@ -46,7 +46,8 @@ from rehearsal.model import constants as C
 from rehearsal.model.frames import mj_poses_from_site, rotation_from_euler
 from rehearsal.model.mjcf import rover_model
 from rehearsal.outputs.telemetry import (
-    SITE_FRAME, WORLD_FRAME, _quaternion_schema, _stamp, _time_schema, _vector3_schema, time_ns,
+    JOINT_NAMES, SITE_FRAME, WORLD_FRAME, _joint_table, _quaternion_schema, _stamp, _time_schema, _vector3_schema,
+    time_ns,
 )
 
 TERRAIN_TOPIC = "/scene/terrain"
@@ -483,12 +484,9 @@ def rehearsed_qpos(m: mujoco.MjModel, states: Sequence) -> np.ndarray:
         qpos[:, root:root + 3], qpos[:, root + 3:root + 7] = mj_poses_from_site(
             np.array([p.position for p in poses], float), [p.heading for p in poses], [p.pitch for p in poses],
             [p.roll for p in poses])
-    groups = ((C.ROCKER_JOINTS, lambda s: s.pose.rocker), (C.BOGIE_JOINTS, lambda s: s.pose.bogie),
-              (C.STEER_JOINTS, lambda s: s.steer), (C.IDD_JOINTS, lambda s: s.idd),
-              (C.PMA_JOINTS, lambda s: s.pma), (C.HGA_JOINTS, lambda s: s.hga))
-    for names, get in groups:
-        adr = [int(m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)]) for j in names]
-        qpos[:, adr] = np.array([np.asarray(get(s), float).reshape(-1) for s in states]).reshape(len(states), len(adr))
+    # the telemetry's joint table: rocker, bogie, steering, IDD, PMA, HGA, one gather each
+    adr = [int(m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)]) for j in JOINT_NAMES]
+    qpos[:, adr] = _joint_table(states)
     return qpos
 
 
@@ -506,6 +504,16 @@ def _moving_bodies(m: mujoco.MjModel, bodies, qpos: np.ndarray) -> np.ndarray:
     return moving
 
 
+def _format_all(values: list[float]) -> list[str]:
+    """``["%.9g" % v for v in values]`` (as _TF_BODY writes a number), made by one ``%``
+    over all of them and a split: a third less time than one ``%`` each."""
+    if not values:
+        return []
+    texts = ("%.9g\n" * len(values) % tuple(values)).split("\n")
+    texts.pop()  # after the last newline
+    return texts
+
+
 def body_transforms(m: mujoco.MjModel, states: Sequence, times_ns: Sequence[int], timeline: str):
     """(time ns, JSON bytes) of one FrameTransforms message per sample: every rover body
     in its parent body (the root in ``world``), from ``mj_kinematics`` at the rehearsed
@@ -518,10 +526,11 @@ def body_transforms(m: mujoco.MjModel, states: Sequence, times_ns: Sequence[int]
     n = len(states)
     qpos = rehearsed_qpos(m, states)
     xpos, xquat, xmat = np.empty((n, m.nbody, 3)), np.empty((n, m.nbody, 4)), np.empty((n, m.nbody, 3, 3))
+    q, dpos, dquat, dmat = d.qpos, d.xpos, d.xquat, d.xmat.reshape(-1, 3, 3)  # MjData's views, bound once
     for k in range(n):
-        d.qpos[:] = qpos[k]
+        q[:] = qpos[k]
         mujoco.mj_kinematics(m, d)
-        xpos[k], xquat[k], xmat[k] = d.xpos, d.xquat, d.xmat.reshape(-1, 3, 3)
+        xpos[k], xquat[k], xmat[k] = dpos, dquat, dmat
     t_rel = np.einsum("knji,knj->kni", xmat[:, parents], xpos[:, bodies] - xpos[:, parents])
     q_rel = _quat_conj_mul(xquat[:, parents], xquat[:, bodies])[..., [1, 2, 3, 0]]  # Foxglove x, y, z, w
     # One template per message, filled by one % per sample with text: t and q of every body
@@ -546,7 +555,7 @@ def body_transforms(m: mujoco.MjModel, states: Sequence, times_ns: Sequence[int]
     rows = [()] * n
     if moving.any():
         distinct, where = np.unique(bits[:, moving].ravel(), return_inverse=True)
-        texts = np.array(["%.9g" % v for v in distinct.view(np.float64).tolist()], dtype=object)  # noqa: UP031 -- as _TF_BODY
+        texts = np.array(_format_all(distinct.view(np.float64).tolist()), dtype=object)
         rows = texts[where].reshape(n, -1).tolist()
     return [(ns, (template % tuple(row)).replace(_STAMP_MARK, stamp).encode())
             for ns, stamp, row in zip(ns_int, stamps, rows)]
