@@ -106,6 +106,13 @@ class ContactSettings:
     #: rim-contact kernel reports a second contact, so an edge ahead gets its plane before
     #: the wheel reaches it; measured in item 6).
     ground_update_steps: int = 8
+    #: A wheel whose centre moved less than this (m, along each MuJoCo axis) and whose
+    #: axle's unit vector less than this (each component) since its planes were placed
+    #: keeps them at a placement (:mod:`rehearsal.deep.local_ground`, "Held wheels"). ESTIMATE,
+    #: from the bundled sol: a parked wheel (arm and head moves) drifts 0.1-1 um between
+    #: placements, a driving one 3 mm; 1 um is a thousandth of the contact's 0.9 mm
+    #: penetration. 0: every placement places every wheel.
+    ground_hold: float = 1e-6
     #: With the local ground: the height-field pairs of the other rover parts made only
     #: while a part can reach the field before the next placement
     #: (:mod:`rehearsal.deep.part_gate`; the same contacts, ~1/5 of a step saved).
@@ -114,6 +121,10 @@ class ContactSettings:
     def __post_init__(self):
         if not (isinstance(self.ground_update_steps, int) and self.ground_update_steps >= 1):
             raise ArgumentError(f"ground_update_steps must be an integer >= 1, got {self.ground_update_steps!r}")
+        if not (isinstance(self.ground_hold, (int, float)) and not isinstance(self.ground_hold, bool)
+                and math.isfinite(self.ground_hold)
+                and self.ground_hold >= 0.0):
+            raise ArgumentError(f"ground_hold must be a finite number >= 0 (m), got {self.ground_hold!r}")
         if self.wheel_ground not in WHEEL_GROUNDS:
             raise ArgumentError(f"wheel_ground must be one of {', '.join(WHEEL_GROUNDS)}, got {self.wheel_ground!r}")
         if self.wheel_geom not in WHEEL_GEOM_TYPES:

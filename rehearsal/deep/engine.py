@@ -192,7 +192,8 @@ class DeepSim:
             self.ground = LocalGround(self.model, self.data, self.terrain, radius,
                                       every=self.params.contact.ground_update_steps,
                                       width=0.0 if shape == mujoco.mjtGeom.mjGEOM_SPHERE else width,
-                                      ellipsoid=shape == mujoco.mjtGeom.mjGEOM_ELLIPSOID)
+                                      ellipsoid=shape == mujoco.mjtGeom.mjGEOM_ELLIPSOID,
+                                      hold=self.params.contact.ground_hold)
             self.physics.set_ground(self.ground)
         #: the non-wheel parts' height-field pairs, on only within reach (rehearsal.deep.part_gate)
         self.gate: TerrainGate | None = None

@@ -31,6 +31,18 @@ the lowest rim point (the kernel's refine margin), before the wheel can reach it
 Placing every step instead changes no end of the bench's sequence against the height
 field by more than 0.2 mm and 0.05 deg (section 7) and costs a fifth of the speed.
 
+Held wheels. A wheel whose centre and axle moved less than ``ContactSettings.ground_hold``
+(1 um along each axis, and 1e-6 in each component of the axle's unit vector) since its
+planes were placed keeps them: the planes it would get lie within about that distance
+times the map's slope of them (its rim point moves with it), a thousandth of the contact's
+0.9 mm penetration. Parked (arm and head moves, the visual-odometry stops), the wheels
+drift 0.1-1 um between placements and seven placements in ten keep every wheel's planes;
+driving, a wheel moves 3 mm between placements and is placed every time. On the bundled
+sol the placements cost 0.28 s instead of 0.45 s, and deep-sim's end poses move by up to
+13 um and 0.0002 deg (the closed loop carries the differences on); an arm move on rough
+ground ends within 20 um of where it ends with every wheel placed every time
+(tests/deep/test_local_ground.py). ``refresh()`` (a state set from outside) places every wheel.
+
 What still collides with the height field: everything but the wheels (body, rockers,
 bogies, arm, mast): each wheel's body is excluded from the world body (MuJoCo's
 ``exclude``), and the planes collide with their own wheel only (a contype/conaffinity bit
@@ -60,7 +72,7 @@ import mujoco
 import numpy as np
 from numba import njit
 
-from rehearsal.errors import ModelError
+from rehearsal.errors import ArgumentError, ModelError
 from rehearsal.kinematics.settle import _rim_clearance, rim_tables
 from rehearsal.model import constants as C
 
@@ -111,15 +123,28 @@ def add_local_ground(spec: mujoco.MjSpec) -> None:
 
 @njit(cache=True)
 def _place_planes(elev, res, ox, oy, xpos, xmat, wheels, radius, half_width, profile, rim, tread, fk, cand, mocap,
-                  pos, quat, gap, planes, bits, geom_ca, body_ca):
+                  pos, quat, gap, planes, bits, geom_ca, body_ca, placed, hold):
     """For each wheel (geom ids ``wheels``, MuJoCo frame poses in ``xpos``/``xmat``): the
     rim-contact candidates on the map (site frame) -> planes at ``pos``/``quat`` of the
     mocap bodies ``mocap[w, k]``; ``gap[w, k]`` the candidate's clearance (inf: parked).
     A parked plane's conaffinity (geom ``planes[0, w, k]``, body ``planes[1, w, k]``) is 0,
-    a placed one's ``bits[w, k]``."""
+    a placed one's ``bits[w, k]``. ``placed[w]`` is the wheel's centre and axle (MuJoCo
+    frame) when its planes were placed: a wheel less than ``hold`` from it on each of the
+    six keeps its planes (NaN rows, or a hold of 0: every wheel is placed)."""
     nw, nk = mocap.shape
     for w in range(nw):
         gid = wheels[w]
+        pw = placed[w]
+        if (abs(xpos[gid, 0] - pw[0]) < hold and abs(xpos[gid, 1] - pw[1]) < hold
+                and abs(xpos[gid, 2] - pw[2]) < hold and abs(xmat[gid, 2] - pw[3]) < hold
+                and abs(xmat[gid, 5] - pw[4]) < hold and abs(xmat[gid, 8] - pw[5]) < hold):
+            continue  # the wheel has not moved: its planes hold
+        pw[0] = xpos[gid, 0]
+        pw[1] = xpos[gid, 1]
+        pw[2] = xpos[gid, 2]
+        pw[3] = xmat[gid, 2]
+        pw[4] = xmat[gid, 5]
+        pw[5] = xmat[gid, 8]
         # MuJoCo (x, y, z up) -> site (x north, y east, z down): (x, -y, -z)
         cx = xpos[gid, 0]
         cy = -xpos[gid, 1]
@@ -178,7 +203,7 @@ class LocalGround:
     terrain's height map: call :meth:`update` before each physics step."""
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, terrain, radius: float, every: int = 1,
-                 width: float = 0.0, ellipsoid: bool = True):
+                 width: float = 0.0, ellipsoid: bool = True, hold: float = 0.0):
         def gid(name):
             i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
             if i < 0:
@@ -188,6 +213,13 @@ class LocalGround:
         self.model, self.data = model, data
         #: physics steps between placements (the engine's loop reads it)
         self.every = int(every)
+        if not (math.isfinite(hold) and hold >= 0.0):
+            raise ArgumentError(f"the local ground's hold must be finite and >= 0, got {hold!r}")
+        #: a wheel whose centre (m) and axle (its unit vector's components) moved less than
+        #: this since its planes were placed keeps them (ContactSettings.ground_hold; 0: none)
+        self.hold = float(hold)
+        #: each wheel's centre and axle when its planes were placed (NaN: to be placed)
+        self.placed = np.full((len(C.WHEEL_GEOMS), 6), np.nan)
         self.wheel_geoms = np.array([gid(n) for n in C.WHEEL_GEOMS], np.int64)
         self.plane_geoms = np.array([[gid(plane_name(w, k)) for k in range(PLANES_PER_WHEEL)] for w in C.WHEELS],
                                     np.int64)
@@ -216,13 +248,16 @@ class LocalGround:
         self._pos, self._quat = data.mocap_pos, data.mocap_quat
 
     def update(self) -> None:
-        """Place every wheel's planes from the wheel poses of the last forward pass."""
+        """Place the planes of every wheel that moved (by :attr:`hold` or more) since its
+        planes were placed, from the wheel poses of the last forward pass."""
         _place_planes(self.elev, self.res, self.ox, self.oy, self._xpos, self._xmat, self.wheel_geoms, self.radius,
                       self.half_width, self.profile, self.rim, self.tread, self.fk, self.cand, self.mocap, self._pos,
-                      self._quat, self.gap, self.planes, self.bits, self._geom_ca, self._body_ca)
+                      self._quat, self.gap, self.planes, self.bits, self._geom_ca, self._body_ca, self.placed,
+                      self.hold)
 
     def refresh(self) -> None:
-        """Kinematics of the present state, then the planes: for a state set from outside
-        (a reset, a placed rover) whose forward pass has not been made."""
+        """Kinematics of the present state, then every wheel's planes: for a state set from
+        outside (a reset, a placed rover) whose forward pass has not been made."""
         mujoco.mj_kinematics(self.model, self.data)
+        self.placed[:] = np.nan
         self.update()

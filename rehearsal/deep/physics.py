@@ -314,8 +314,9 @@ class RoverPhysics:
         if len(new):
             names = ", ".join(mujoco.mjtWarning(int(i)).name for i in new)
             return f"MuJoCo warning {names} (t = {d.time:.3f} s)"
-        # a sum is finite only if every term is (or for terms near 1e308: broken anyway)
-        if not math.isfinite(float(self._qpos.sum()) + float(self._qvel.sum())):
+        # a sum is finite only if every term is (or for terms near 1e308: broken anyway);
+        # over Python floats: a third of numpy's sum of these few elements
+        if not math.isfinite(sum(self._qpos.tolist()) + sum(self._qvel.tolist())):
             return f"non-finite state at t = {d.time:.3f} s"
         return None
 

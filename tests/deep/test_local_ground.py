@@ -131,6 +131,9 @@ def test_settings_are_checked_and_the_ground_needs_its_planes():
         ContactSettings(wheel_ground="mesh")
     with pytest.raises(ArgumentError, match="ground_update_steps"):
         ContactSettings(ground_update_steps=0)
+    for bad in (-1e-6, float("nan"), float("inf"), "1e-6"):
+        with pytest.raises(ArgumentError, match="ground_hold"):
+            ContactSettings(ground_hold=bad)
     model = build_deep_model("plane:slope=0,aspect=0", settings=HFIELD_CONTACT)
     with pytest.raises(ModelError, match="add_local_ground"):
         LocalGround(model, mujoco.MjData(model), Terrain.load("plane:slope=0,aspect=0"), 0.13)
@@ -153,3 +156,70 @@ def test_descending_a_step_agrees_with_the_height_field():
     assert np.linalg.norm(a.position - b.position) < 5e-3
     turn = abs(math.remainder(a.heading - b.heading, 2.0 * math.pi))  # headings near +-pi
     assert abs(a.pitch - b.pitch) < math.radians(0.2) and turn < math.radians(0.2)
+
+
+def _planes(sim):
+    d, g = sim.data, sim.ground
+    return d.mocap_pos[g.mocap].copy(), d.mocap_quat[g.mocap].copy(), g.gap.copy()
+
+
+def test_a_wheel_that_has_not_moved_keeps_its_planes():
+    """Held wheels: a placement places only the wheels that moved more than the hold
+    since their planes were placed; refresh() (a state set from outside) places all."""
+    sim = sim_on(ROUGH)
+    sim.reset((0.0, 0.0, 0.0))
+    g, d = sim.ground, sim.data
+    assert g.hold == ContactSettings().ground_hold > 0.0
+    g.refresh()  # the planes of this state (the reset's last placement was a step before it)
+    planes = _planes(sim)
+    placed = g.placed.copy()
+    assert np.all(np.isfinite(placed))
+    d.mocap_pos[g.mocap] += 0.5  # moved by hand: a placement of a held wheel would undo it
+    g.update()
+    assert np.array_equal(g.placed, placed)
+    assert np.allclose(d.mocap_pos[g.mocap], planes[0] + 0.5)
+    # one wheel moved by more than the hold: its planes alone are placed again
+    wheel = g.wheel_geoms[2]
+    d.geom_xpos[wheel, 0] += 3.0 * g.hold
+    g.update()
+    moved = np.zeros(len(C.WHEELS), bool)
+    moved[2] = True
+    assert np.array_equal(np.any(g.placed != placed, axis=1), moved)
+    assert np.allclose(d.mocap_pos[g.mocap[~moved]], planes[0][~moved] + 0.5)
+    assert np.abs(d.mocap_pos[g.mocap[2]] - planes[0][2]).max() < 1e-3  # from the map again, 3 um on
+    g.refresh()  # every wheel from the map, at the state's own poses
+    now = _planes(sim)
+    for a, b in zip(now, planes):
+        assert np.array_equal(a, b)
+
+
+def test_the_hold_at_zero_places_every_wheel_each_time():
+    sim = sim_on(ROUGH, ground_hold=0.0)
+    sim.reset((0.0, 0.0, 0.0))
+    g, d = sim.ground, sim.data
+    g.update()
+    planes = _planes(sim)
+    d.mocap_pos[g.mocap] += 0.5
+    g.update()  # nothing moved, every wheel placed again: the planes from the map
+    for a, b in zip(_planes(sim), planes):
+        assert np.array_equal(a, b)
+
+
+def test_held_planes_change_a_parked_arm_move_by_micrometres():
+    """Parked, the wheels drift 0.1-1 um between placements and keep their planes: an arm
+    move ends where it ends with every wheel placed at every placement."""
+    ends = {}
+    for hold in (0.0, ContactSettings().ground_hold):
+        sim = sim_on(ROUGH, ground_hold=hold)
+        from rehearsal.deep import arm as deepsim_arm
+
+        deepsim_arm.install(sim)
+        sim.reset((0.0, 0.0, 0.3))
+        out = sim.run(cmd("IDD_UNSTOW"))
+        assert out.status == "done", out.details
+        ends[hold] = out
+    a, b = (ends[h] for h in ends)
+    assert np.linalg.norm(a.end_pose.position - b.end_pose.position) < 2e-5
+    for q in ("heading", "pitch", "roll"):
+        assert abs(getattr(a.end_pose, q) - getattr(b.end_pose, q)) < 1e-5
+    assert np.abs(np.asarray(a.details["idd_deg"]) - np.asarray(b.details["idd_deg"])).max() < 1e-3
