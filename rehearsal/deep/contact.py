@@ -121,9 +121,8 @@ class ContactSettings:
     def __post_init__(self):
         if not (isinstance(self.ground_update_steps, int) and self.ground_update_steps >= 1):
             raise ArgumentError(f"ground_update_steps must be an integer >= 1, got {self.ground_update_steps!r}")
-        if not (isinstance(self.ground_hold, (int, float)) and not isinstance(self.ground_hold, bool)
-                and math.isfinite(self.ground_hold)
-                and self.ground_hold >= 0.0):
+        hold = self.ground_hold
+        if not (isinstance(hold, (int, float)) and not isinstance(hold, bool) and math.isfinite(hold) and hold >= 0.0):
             raise ArgumentError(f"ground_hold must be a finite number >= 0 (m), got {self.ground_hold!r}")
         if self.wheel_ground not in WHEEL_GROUNDS:
             raise ArgumentError(f"wheel_ground must be one of {', '.join(WHEEL_GROUNDS)}, got {self.wheel_ground!r}")

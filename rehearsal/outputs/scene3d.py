@@ -457,9 +457,11 @@ def _quat_x_to(n) -> np.ndarray:
 
 # 9 significant digits: nanometres and nano-radians, far below what the panel draws
 _TF_HEAD = '"parent_frame_id":%s,"child_frame_id":%s,'
-_TF_BODY = '"translation":{"x":%.9g,"y":%.9g,"z":%.9g},"rotation":{"x":%.9g,"y":%.9g,"z":%.9g,"w":%.9g}}'
-#: _TF_BODY with its numbers given as text (each formatted with %.9g beforehand)
-_TF_BODY_TEXT = _TF_BODY.replace("%.9g", "%s")
+_NUMBER = "%.9g"
+_TF_BODY = ('"translation":{"x":%s,"y":%s,"z":%s},"rotation":{"x":%s,"y":%s,"z":%s,"w":%s}}'
+            % ((_NUMBER,) * 7))
+#: _TF_BODY with its numbers given as text (each formatted with _NUMBER beforehand)
+_TF_BODY_TEXT = _TF_BODY.replace(_NUMBER, "%s")
 #: Where a message template holds its sample's stamp (a character JSON text never holds raw)
 _STAMP_MARK = "\x00"
 
@@ -505,11 +507,11 @@ def _moving_bodies(m: mujoco.MjModel, bodies, qpos: np.ndarray) -> np.ndarray:
 
 
 def _format_all(values: list[float]) -> list[str]:
-    """``["%.9g" % v for v in values]`` (as _TF_BODY writes a number), made by one ``%``
+    """``[_NUMBER % v for v in values]`` (as _TF_BODY writes a number), made by one ``%``
     over all of them and a split: a third less time than one ``%`` each."""
     if not values:
         return []
-    texts = ("%.9g\n" * len(values) % tuple(values)).split("\n")
+    texts = ((_NUMBER + "\n") * len(values) % tuple(values)).split("\n")
     texts.pop()  # after the last newline
     return texts
 
@@ -534,7 +536,7 @@ def body_transforms(m: mujoco.MjModel, states: Sequence, times_ns: Sequence[int]
     t_rel = np.einsum("knji,knj->kni", xmat[:, parents], xpos[:, bodies] - xpos[:, parents])
     q_rel = _quat_conj_mul(xquat[:, parents], xquat[:, bodies])[..., [1, 2, 3, 0]]  # Foxglove x, y, z, w
     # One template per message, filled by one % per sample with text: t and q of every body
-    # that moves, each number written as _TF_BODY's %.9g writes it, then the stamp put in
+    # that moves, each number written as _TF_BODY writes it (_NUMBER), then the stamp put in
     # for a marker. A body whose joints hold still over the whole timeline (a fixed part,
     # the stowed arm, the wheels unspun: two thirds of them on a drive) has one pose in its
     # parent, written into the template once from the first sample (the other samples'

@@ -6,6 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from rehearsal.deep import arm as deepsim_arm
 from rehearsal.deep.contact import HFIELD_CONTACT, ContactSettings, build_deep_model
 from rehearsal.deep.engine import DeepSim, DeepSimParams
 from rehearsal.deep.local_ground import PLANES_PER_WHEEL, LocalGround
@@ -211,8 +212,6 @@ def test_held_planes_change_a_parked_arm_move_by_micrometres():
     ends = {}
     for hold in (0.0, ContactSettings().ground_hold):
         sim = sim_on(ROUGH, ground_hold=hold)
-        from rehearsal.deep import arm as deepsim_arm
-
         deepsim_arm.install(sim)
         sim.reset((0.0, 0.0, 0.3))
         out = sim.run(cmd("IDD_UNSTOW"))
